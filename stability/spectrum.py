@@ -1,0 +1,260 @@
+r"""Numbers from the exact dispersion relation, for one parameter set.
+
+The eigenvalues :math:`s_\pm(k)` of :math:`M(k)` are evaluated from the
+lambdified trace and determinant derived in :mod:`stability.linear`.  The
+searches run over :math:`k a^*\in[10^{-4},10^{4}]` on a logarithmic grid and
+are then refined: maxima by bounded Brent iteration inside the bracketing grid
+cell, band edges by bisection on the predicate that defines them, so the
+results do not depend on the grid beyond round-off.  The limit
+:math:`k\to\infty` is taken by sympy (``det/tr`` for the branch that stays
+finite while :math:`\operatorname{tr}M\to-\infty`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import minimize_scalar
+
+from .cache import cached_expressions
+from .closed_forms import derive, printed
+from .linear import k, linearise, x
+from .model import SYMBOLS, Model
+from .parameters import Parameters
+
+__all__ = ["Spectrum", "analyse", "eigenvalues", "model_functions"]
+
+_GRID = np.logspace(-4, 4, 4001)  # k a*
+
+
+@dataclass(frozen=True)
+class _Functions:
+    trace: object
+    det: object
+    limit: object
+    lambda_lin: object | None
+    omega: object | None
+    alpha: object
+    beta: object
+    lambda_lin_paper: object
+    lambda_lin_approx: object
+
+
+@lru_cache(maxsize=None)
+def model_functions(model: Model) -> _Functions:
+    """Lambdified trace, determinant, limits and closed forms for ``model``."""
+
+    def build() -> dict[str, sp.Expr | None]:
+        lin = linearise(model)
+        tr = lin.trace.subs(k, sp.sqrt(x))
+        det = lin.det.subs(k, sp.sqrt(x))
+        if sp.limit(tr, x, sp.oo) != -sp.oo:  # pragma: no cover - guard on the model
+            raise RuntimeError("trace does not diverge to -oo; the k->oo limit needs another branch")
+        forms = derive(model)
+        return {
+            "trace": tr,
+            "det": det,
+            "limit": sp.limit(det / tr, x, sp.oo),
+            "lambda_lin": forms.lambda_lin,
+            "omega": forms.omega,
+        }
+
+    key = model.coupling + "-" + hashlib.sha256(" ".join(sorted(model.effects)).encode()).hexdigest()[:8]
+    ex = cached_expressions(key, build)
+    args = [x, *SYMBOLS.values()]
+    lam = lambda e: None if e is None else sp.lambdify(args, e, "numpy")  # noqa: E731
+    p = printed()
+    return _Functions(
+        trace=lam(ex["trace"]),
+        det=lam(ex["det"]),
+        limit=lam(ex["limit"]),
+        lambda_lin=lam(ex["lambda_lin"]),
+        omega=lam(ex["omega"]),
+        alpha=lam(p.alpha),
+        beta=lam(p.beta),
+        lambda_lin_paper=lam(p.lambda_lin),
+        lambda_lin_approx=lam(p.lambda_lin_approx),
+    )
+
+
+def _values(params: Parameters) -> list[float]:
+    return [getattr(params, name) for name in SYMBOLS]
+
+
+def eigenvalues(params: Parameters, kk, model: Model = Model()) -> np.ndarray:
+    """The two eigenvalues :math:`s_\\pm(k)` (shape ``(2, *k.shape)``, complex)."""
+    f = model_functions(model)
+    xx = np.asarray(kk, dtype=float) ** 2
+    v = _values(params)
+    tr = np.asarray(f.trace(xx, *v), dtype=float)
+    det = np.asarray(f.det(xx, *v), dtype=float)
+    disc = np.sqrt((tr**2 / 4 - det).astype(complex))
+    return np.stack([tr / 2 + disc, tr / 2 - disc])
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """What the dispersion relation says about one parameter set.
+
+    All lengths in m, rates in 1/s.  ``None`` where a quantity does not exist
+    (for example no λ_lin for a stable tube); ``reason`` then says why.
+    ``lambda_lin_m`` is the closed form derived for this model,
+    ``lambda_lin_paper_m`` the paper's printed one, ``lambda_max_m`` the exact
+    wavelength of the fastest-growing oscillatory mode.
+    """
+
+    coupling: str
+    alpha: float
+    beta: float
+    paper_unstable: bool
+    paper_oscillatory: bool
+    lambda_lin_m: float | None
+    lambda_lin_paper_m: float | None
+    lambda_lin_approx_m: float | None
+    lambda_max_m: float | None
+    growth_rate_per_s: float | None
+    omega_rad_per_s: float | None
+    period_s: float | None
+    omega_closed_form_rad_per_s: float | None
+    sup_growth_rate_per_s: float
+    growth_rate_limit_per_s: float
+    stationary_band_m: tuple[float, float] | None
+    stationary_band_edge_k_per_m: float | None
+    unstable: bool
+    oscillatory: bool
+    reason: str | None
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _finite_or_none(value) -> float | None:
+    try:
+        v = complex(value)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(v.real) and abs(v.imag) <= 1e-12 * max(1.0, abs(v.real))):
+        return None
+    return v.real
+
+
+def _bisect(pred, lo: float, hi: float, iters: int = 80) -> float:
+    """The point in ``[lo, hi]`` (log scale) where ``pred`` changes value."""
+    p_lo = pred(lo)
+    for _ in range(iters):
+        mid = math.sqrt(lo * hi)
+        if pred(mid) == p_lo:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo * hi)
+
+
+def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
+    """Analyse the dispersion relation of ``model`` at ``params``."""
+    f = model_functions(model)
+    v = _values(params)
+    a = params.a
+    kk = _GRID / a
+
+    def tr(kv):
+        return np.asarray(f.trace(np.asarray(kv) ** 2, *v), dtype=float)
+
+    def det(kv):
+        return np.asarray(f.det(np.asarray(kv) ** 2, *v), dtype=float)
+
+    def complex_pair(kv):
+        return bool(tr(kv) ** 2 / 4 - det(kv) < 0)
+
+    def real_positive(kv):
+        T, Dt = float(tr(kv)), float(det(kv))
+        return T**2 / 4 - Dt >= 0 and T / 2 + math.sqrt(T**2 / 4 - Dt) > 0
+
+    T, Dt = tr(kk), det(kk)
+    disc = T**2 / 4 - Dt
+    cplx = disc < 0
+    re_max = np.where(cplx, T / 2, T / 2 + np.sqrt(np.abs(disc)))
+    limit = float(f.limit(0.0, *v))
+
+    # Fastest oscillatory mode: maximise tr/2 over the complex-pair region.
+    lambda_max = growth = omega = None
+    if cplx.any():
+        i = int(np.argmax(np.where(cplx, T, -np.inf)))
+        lo, hi = kk[max(i - 1, 0)], kk[min(i + 1, len(kk) - 1)]
+        res = minimize_scalar(
+            lambda lk: -float(tr(math.exp(lk))) if complex_pair(math.exp(lk)) else math.inf,
+            bounds=(math.log(lo), math.log(hi)),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        kstar = math.exp(res.x) if complex_pair(math.exp(res.x)) else kk[i]
+        growth = float(tr(kstar)) / 2
+        omega = math.sqrt(float(det(kstar)) - float(tr(kstar)) ** 2 / 4)
+        lambda_max = 2 * math.pi / kstar
+    oscillatory = growth is not None and growth > 0
+
+    # Stationary bands: a real eigenvalue > 0.  Report the one reaching to k->oo
+    # (the short-wave band) or else the widest one, by its wavelengths.
+    rp = (~cplx) & (T / 2 + np.sqrt(np.abs(disc)) > 0)
+    band = edge = None
+    if rp.any():
+        idx = np.flatnonzero(rp)
+        first = idx[0]
+        k_lo = kk[0] if first == 0 else _bisect(real_positive, kk[first - 1], kk[first])
+        tail = idx[idx >= first]
+        breaks = np.flatnonzero(np.diff(tail) > 1)
+        last = tail[breaks[0]] if len(breaks) else tail[-1]
+        if last == len(kk) - 1 and limit > 0:
+            k_hi = math.inf
+        else:
+            k_hi = _bisect(real_positive, kk[last], kk[min(last + 1, len(kk) - 1)])
+        edge = k_lo
+        band = (0.0 if k_hi == math.inf else 2 * math.pi / k_hi, 2 * math.pi / k_lo)
+
+    sup = max(float(np.max(re_max)), limit)
+    unstable = sup > 0
+    lam_lin = _finite_or_none(f.lambda_lin(0.0, *v)) if f.lambda_lin else None
+    if lam_lin is not None and lam_lin <= 0:
+        lam_lin = None
+    omega_cf = _finite_or_none(f.omega(0.0, *v)) if f.omega else None
+    alpha = _finite_or_none(f.alpha(0.0, *v))
+    beta = float(f.beta(0.0, *v))
+    paper = _finite_or_none(f.lambda_lin_paper(0.0, *v))
+    approx = _finite_or_none(f.lambda_lin_approx(0.0, *v))
+
+    reason = None
+    if not oscillatory:
+        if not unstable:
+            reason = "the uniform state is linearly stable: Re s(k) <= 0 for every k"
+        else:
+            reason = "no oscillatory mode grows: the instability is stationary (real eigenvalues only)"
+    if lam_lin is None and reason is None:
+        reason = "the closed form for lambda_lin does not exist at these parameters"
+    return Spectrum(
+        coupling=model.coupling,
+        alpha=alpha if alpha is not None else 0.0,
+        beta=beta,
+        paper_unstable=alpha is not None and alpha > 1,
+        paper_oscillatory=alpha is not None and beta > 1 + alpha**2,
+        lambda_lin_m=lam_lin,
+        lambda_lin_paper_m=paper,
+        lambda_lin_approx_m=approx,
+        lambda_max_m=lambda_max if oscillatory else None,
+        growth_rate_per_s=growth if oscillatory else None,
+        omega_rad_per_s=omega if oscillatory else None,
+        period_s=2 * math.pi / omega if oscillatory else None,
+        omega_closed_form_rad_per_s=omega_cf,
+        sup_growth_rate_per_s=sup,
+        growth_rate_limit_per_s=limit,
+        stationary_band_m=band,
+        stationary_band_edge_k_per_m=edge,
+        unstable=unstable,
+        oscillatory=oscillatory,
+        reason=reason,
+    )
+

@@ -1,0 +1,35 @@
+"""Shared test set-up: a headless matplotlib, a private derivation cache, and
+numpy floating-point errors turned into exceptions so that a NaN is a failure."""
+
+from __future__ import annotations
+
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+@pytest.fixture(autouse=True)
+def _fp_errors():
+    with np.errstate(invalid="raise", divide="raise", over="raise"):
+        yield
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20181001)
+
+
+os.environ.setdefault("MPLBACKEND", "Agg")
