@@ -1,0 +1,92 @@
+r"""The semi-discrete right-hand side, shared by every grid.
+
+The state has shape ``(M, 2, N)``: ``y[:, 0]`` is :math:`A=(a/a^*)^2`,
+``y[:, 1]`` is :math:`g=\mathcal C/\mathcal C^*` (see :mod:`simulate.terms`
+for the equations).  One evaluation:
+
+1. pointwise stress :math:`P`, mobility :math:`m` and :math:`c=2(1+\epsilon)/\eta`;
+2. the elliptic solve for the total stress :math:`\sigma` (the grid's solver);
+3. the volume flux :math:`q=-m\,\partial_z\sigma` on the faces and
+   :math:`\partial_tA=-\partial_zq`;
+4. the chemical flux and :math:`\partial_tg=R-\partial_zF`;
+5. the grid's projection (de-aliasing, cut-off) and fixed ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .terms import Terms
+
+__all__ = ["RightHandSide", "fields"]
+
+
+def fields(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(eps, g)`` from a state ``y`` of shape ``(..., 2, N)``."""
+    return np.sqrt(y[..., 0, :]) - 1.0, y[..., 1, :]
+
+
+@dataclass
+class RightHandSide:
+    """``f(t, y, L) -> dy/dt`` for a batch of tubes.
+
+    Parameters
+    ----------
+    terms
+        The model's enabled terms.
+    grid
+        A :class:`~simulate.grids.SpectralGrid` or :class:`~simulate.grids.FDGrid`.
+    inflow
+        For ``flow`` ends: ``Q(t) / (pi a*^2)`` [m/s] at ``z = 0`` for times ``t`` (shape ``(M,)``).
+    """
+
+    terms: Terms
+    grid: object
+    inflow: Callable[[np.ndarray], np.ndarray] | None = None
+    nfev: int = 0
+    _guess: dict = field(default_factory=dict, repr=False)
+
+    def stress_and_flux(self, t, y, L):
+        """Total stress at the nodes, volume flux on the faces and the inflow."""
+        T, grid = self.terms, self.grid
+        eps, g = fields(y)
+        P = T.stress(eps, g)
+        m = T.mobility(eps)
+        c = T.viscous(eps)
+        q_left = self.inflow(t) if self.inflow is not None else None
+        guess = self._guess.get(y.shape[0])
+        if guess is None or guess.shape != P.shape:
+            guess = P
+        sigma = grid.solve_stress(c, m, c * P, L, guess, q_left)
+        self._guess[y.shape[0]] = sigma
+        q = -grid.to_faces(m) * grid.grad(sigma, L)
+        return sigma, q, q_left
+
+    def __call__(self, t, y, L):
+        self.nfev += 1
+        T, grid = self.terms, self.grid
+        eps, g = fields(y)
+        A = y[:, 0]
+        _, q, q_left = self.stress_and_flux(t, y, L)
+        dA = -grid.div(q, L, left=q_left)
+
+        ct = g / A  # c / c*
+        F = 0.0
+        chem_left = None
+        if T.advects:
+            F = grid.to_faces(ct) * q
+            if q_left is not None:
+                # inflowing fluid carries the equilibrium concentration; outflow the local one
+                chem_left = np.where(q_left > 0, q_left, q_left * ct[:, 0])
+        if T.dispersivity is not None:
+            Af = grid.to_faces(A)
+            D = T.dispersivity(q * q / Af)
+            F = F - D * Af * grid.grad(ct, L)
+        dg = T.reaction(eps, g)
+        if T.advects or T.dispersivity is not None:
+            dg = dg - grid.div(F, L, left=chem_left)
+        dy = np.stack([dA, dg], axis=1)
+        return grid.dirichlet(grid.project(dy, L))
