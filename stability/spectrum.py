@@ -186,12 +186,15 @@ def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
     if cplx.any():
         i = int(np.argmax(np.where(cplx, T, -np.inf)))
         lo, hi = kk[max(i - 1, 0)], kk[min(i + 1, len(kk) - 1)]
-        res = minimize_scalar(
-            lambda lk: -float(tr(math.exp(lk))) if complex_pair(math.exp(lk)) else math.inf,
-            bounds=(math.log(lo), math.log(hi)),
-            method="bounded",
-            options={"xatol": 1e-12},
-        )
+        # The +inf penalty outside the complex region makes Brent's parabolic
+        # step inf - inf; scipy then falls back to golden section, so the NaN is benign.
+        with np.errstate(invalid="ignore"):
+            res = minimize_scalar(
+                lambda lk: -float(tr(math.exp(lk))) if complex_pair(math.exp(lk)) else math.inf,
+                bounds=(math.log(lo), math.log(hi)),
+                method="bounded",
+                options={"xatol": 1e-12},
+            )
         kstar = math.exp(res.x) if complex_pair(math.exp(res.x)) else kk[i]
         growth = float(tr(kstar)) / 2
         omega = math.sqrt(float(det(kstar)) - float(tr(kstar)) ** 2 / 4)
@@ -218,14 +221,16 @@ def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
 
     sup = max(float(np.max(re_max)), limit)
     unstable = sup > 0
-    lam_lin = _finite_or_none(f.lambda_lin(0.0, *v)) if f.lambda_lin else None
-    if lam_lin is not None and lam_lin <= 0:
-        lam_lin = None
-    omega_cf = _finite_or_none(f.omega(0.0, *v)) if f.omega else None
-    alpha = _finite_or_none(f.alpha(0.0, *v))
-    beta = float(f.beta(0.0, *v))
-    paper = _finite_or_none(f.lambda_lin_paper(0.0, *v))
-    approx = _finite_or_none(f.lambda_lin_approx(0.0, *v))
+    # Closed forms outside their domain (a negative square root) evaluate to NaN -> None.
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam_lin = _finite_or_none(f.lambda_lin(0.0, *v)) if f.lambda_lin else None
+        if lam_lin is not None and lam_lin <= 0:
+            lam_lin = None
+        omega_cf = _finite_or_none(f.omega(0.0, *v)) if f.omega else None
+        alpha = _finite_or_none(f.alpha(0.0, *v))
+        beta = float(f.beta(0.0, *v))
+        paper = _finite_or_none(f.lambda_lin_paper(0.0, *v))
+        approx = _finite_or_none(f.lambda_lin_approx(0.0, *v))
 
     reason = None
     if not oscillatory:
