@@ -1,0 +1,100 @@
+r"""What a run shows: wave size, period, fluxes, and the pattern class of Fig 3.
+
+All observables are read from the last ``window`` linear periods of the
+saved frames (default ten, as the paper does for the wave size).
+
+* **Wave size** (the paper's definition): the inverse of the dominant spatial
+  frequency of the power spectral density of :math:`a(z,t)`, averaged over the
+  window.  Periodic tubes: the discrete Fourier modes, so the wave size is
+  ``L/m``.  Other ends: a zero-padded (x8) periodogram of the mean-free profile,
+  so a closed tube's half-sine of length ``L`` has wave size ``2L``.
+* **Period**: the dominant temporal frequency of :math:`\epsilon`, averaged over
+  the tube.
+* **Net and oscillating flow**: the time mean of :math:`Q(z,t)` averaged over
+  :math:`z`, and :math:`\sqrt2` times its standard deviation in time averaged
+  over :math:`z` (the amplitude of a cosine).
+
+Pattern classes (periodic tubes), with the dominant mode ``m`` and, for mode
+``j``, the directionality :math:`d_j=(P_j^+-P_j^-)/(P_j^++P_j^-)` of the power of
+the complex Fourier amplitude :math:`\hat\epsilon_j(t)` at positive versus
+negative temporal frequencies (:math:`|d|\to1` for a wave travelling one way,
+:math:`d\to0` for a standing or counter-propagating pair):
+
+* ``one-wave``: ``m = 1``;
+* ``three-waves``: ``m = 3`` and :math:`|d_3|>0.6`;
+* ``two-waves``: ``m = 2``, :math:`|d_2|>0.6` and the power of mode 1 below
+  5 % of that of mode 2 (all waves alike, travelling together);
+* ``two-asymmetric``: ``m = 2``, :math:`|d_2|>0.6`, mode-1 power at least 5 %
+  (two unequal waves: wave size ``L/2`` but wavelength ``L``);
+* ``two-antisymmetric``: ``m = 2`` and :math:`|d_2|\le0.6` (mirror-symmetric
+  waves, no net flow);
+* ``other``: everything else (including uniform states).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["wave_size", "dominant_period", "flow_stats", "classify_pattern", "PATTERNS"]
+
+PATTERNS = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric", "other")
+
+
+def wave_size(a: np.ndarray, L: float, periodic: bool) -> float:
+    """Wave size [m] of radius frames ``a`` of shape ``(n_t, N)``."""
+    x = a - a.mean(axis=-1, keepdims=True)
+    if periodic:
+        psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
+        m = int(np.argmax(psd[1:])) + 1
+        return L / m
+    N = x.shape[-1]
+    pad = 8 * N
+    psd = (np.abs(np.fft.rfft(x, n=pad, axis=-1)) ** 2).mean(axis=0)
+    freq = np.fft.rfftfreq(pad, d=L / (N - 1))
+    j = int(np.argmax(psd[1:])) + 1
+    return 1.0 / freq[j]
+
+
+def dominant_period(eps: np.ndarray, dt: float) -> float | None:
+    """Dominant temporal period [s] of frames ``eps`` ``(n_t, N)`` saved every ``dt``."""
+    x = eps - eps.mean(axis=0, keepdims=True)
+    if not np.any(x):
+        return None
+    pad = 8 * x.shape[0]
+    psd = (np.abs(np.fft.rfft(x, n=pad, axis=0)) ** 2).mean(axis=1)
+    freq = np.fft.rfftfreq(pad, d=dt)
+    j = int(np.argmax(psd[1:])) + 1
+    return 1.0 / freq[j]
+
+
+def flow_stats(Q: np.ndarray) -> tuple[float, float]:
+    """``(net, oscillating)`` flux [m^3/s] of frames ``Q`` ``(n_t, N)``."""
+    return float(Q.mean()), float(np.sqrt(2) * Q.std(axis=0).mean())
+
+
+def _directionality(eps: np.ndarray, j: int) -> float:
+    amp = np.fft.fft(eps, axis=-1)[:, j]
+    spec = np.abs(np.fft.fft(amp - amp.mean())) ** 2
+    n = len(spec)
+    pos, neg = spec[1 : (n + 1) // 2].sum(), spec[n // 2 + 1 :].sum()
+    total = pos + neg
+    return float((pos - neg) / total) if total > 0 else 0.0
+
+
+def classify_pattern(eps: np.ndarray) -> str:
+    """The Fig 3 class of periodic-tube frames ``eps`` ``(n_t, N)`` (rule in the module docstring)."""
+    x = eps - eps.mean(axis=-1, keepdims=True)
+    psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
+    if psd[1:].max() <= 1e-20:
+        return "other"
+    m = int(np.argmax(psd[1:])) + 1
+    if m == 1:
+        return "one-wave"
+    d = abs(_directionality(x, m))
+    if m == 3:
+        return "three-waves" if d > 0.6 else "other"
+    if m == 2:
+        if d <= 0.6:
+            return "two-antisymmetric"
+        return "two-waves" if psd[1] < 0.05 * psd[2] else "two-asymmetric"
+    return "other"

@@ -1,0 +1,72 @@
+r"""Initial states: the uniform equilibrium plus a perturbation of the radius.
+
+The chemical starts at its equilibrium *concentration* :math:`c=c^*`, so
+:math:`g=(1+\epsilon)^2` (the paper: "simulations started from the spatially
+uniform equilibrium value for tube radius and chemical concentration").
+
+Noise with ``noise_basis = "modes"`` is drawn on a fixed set of modes whose
+shape matches the ends (Fourier modes for a periodic tube; sines for closed
+ends, cosines for sealed ones, quarter-wave cosines for a flow tube), with
+independent standard normal coefficients scaled so that the spatial standard
+deviation of :math:`\epsilon` equals ``amplitude``.  The field is then the same
+function of :math:`z/L` at every grid size, so refinement studies compare like
+with like.  ``"white"`` is the paper's independent noise per grid point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["radius_perturbation", "initial_state"]
+
+
+def _basis(boundary: str, m: int, xi: np.ndarray) -> list[np.ndarray]:
+    if boundary == "periodic":
+        return [np.cos(2 * np.pi * m * xi), np.sin(2 * np.pi * m * xi)]
+    if boundary == "closed":
+        return [np.sin(np.pi * m * xi)]
+    if boundary == "sealed":
+        return [np.cos(np.pi * m * xi)]
+    return [np.cos(np.pi * (m - 0.5) * xi)]  # flow: free at 0, fixed at L
+
+
+def radius_perturbation(initial, boundary: str, xi: np.ndarray) -> np.ndarray:
+    """The strain perturbation at positions ``xi = z / L`` (a 1-D array)."""
+    if initial.kind == "mode":
+        return initial.amplitude * _basis(boundary, initial.mode, xi)[0]
+    rng = np.random.default_rng(initial.seed)
+    if initial.noise_basis == "white":
+        eps = rng.normal(0.0, initial.amplitude, xi.shape)
+        if boundary in ("closed",):
+            eps[0] = eps[-1] = 0.0
+        elif boundary == "flow":
+            eps[-1] = 0.0
+        return eps
+    eps = np.zeros_like(xi)
+    variance = 0.0
+    for m in range(1, initial.noise_modes + 1):
+        for shape in _basis(boundary, m, xi):
+            coef = rng.normal()
+            eps += coef * shape
+            variance += coef**2 / 2  # each basis function has mean square 1/2
+    return eps * (initial.amplitude / np.sqrt(variance))
+
+
+def initial_state(initial, boundary: str, grid, L: float) -> np.ndarray:
+    """State ``(1, 2, N)`` on ``grid`` for a tube of length ``L``."""
+    xi = grid.nodes(np.array([L]))[0] / L
+    eps = radius_perturbation(initial, boundary, xi)
+    A = (1 + eps) ** 2
+    y = np.stack([A, A])[None]
+    return _project(grid, y, L)
+
+
+def _project(grid, y: np.ndarray, L: float) -> np.ndarray:
+    """Remove from the initial state the modes the dynamics cannot hold (the
+    cut-off band), keeping the fixed ends at equilibrium."""
+    out = grid.project(y, np.array([L]))
+    if getattr(grid, "fixed_left", False):
+        out[..., 0] = 1.0
+    if getattr(grid, "fixed_right", False):
+        out[..., -1] = 1.0
+    return out

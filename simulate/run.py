@@ -1,0 +1,319 @@
+r"""Run scenes: build the solver a scene asks for, integrate, and keep the results.
+
+Solvers are registered by name in :data:`SOLVERS` (``spectral``, ``fd``); both
+use the same :class:`~simulate.rhs.RightHandSide` and the same stepper.
+
+Growing tubes
+-------------
+The tube grows uniformly, :math:`L(t)=L_0+vt`: material is inserted
+everywhere, so a material point keeps its relative position
+:math:`\xi=z/L(t)` and the intensive fields (:math:`\epsilon`, :math:`g`) are
+carried with it unchanged.  In :math:`\xi` the equations are the original
+ones with :math:`\partial_z=L(t)^{-1}\partial_\xi`: the grid spacing grows
+with the tube, which is exactly the paper's "changing dynamically the mesh
+size".  (In the lab frame this is the original model plus the stretching flow
+:math:`-(\dot L/L)\,z\,\partial_z` of the tube material; its rate
+:math:`\dot L/L` is three orders of magnitude below the oscillation frequency
+for the paper's protocol.)  Each time the length doubles the number of points
+doubles and the fields are interpolated (spectrally on the Fourier grid,
+linearly on the finite-volume grid).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import classify_pattern, dominant_period, flow_stats, wave_size
+from .grids import FDGrid, SpectralGrid
+from .initial import initial_state
+from .rhs import RightHandSide, fields
+from .stepper import integrate
+from .terms import assemble
+
+__all__ = ["SOLVERS", "RunResult", "run", "build_solver", "RunFailed"]
+
+
+def _spectral(scene, n: int, k_cut: float):
+    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-3 * scene.numerics.rtol, 1e-13))
+
+
+def _fd(scene, n: int, k_cut: float):
+    return FDGrid(n, boundary=scene.tube.boundary, k_cut=k_cut)
+
+
+#: Grid constructors by ``[numerics] method``.
+SOLVERS = {"spectral": _spectral, "fd": _fd}
+
+
+class RunFailed(RuntimeError):
+    """A run stopped early; ``result`` holds what it had computed."""
+
+    def __init__(self, message: str, result: RunResult):
+        super().__init__(message)
+        self.result = result
+
+
+def _k_cut(scene) -> float:
+    nu = scene.numerics
+    if nu.regularisation == "resolve" or scene.band_edge_k_per_m is None:
+        return math.inf
+    return nu.cutoff_fraction * scene.band_edge_k_per_m
+
+
+def build_solver(scene, n: int | None = None):
+    """``(grid, rhs)`` for ``scene`` with ``n`` points (default: the scene's)."""
+    grid = SOLVERS[scene.numerics.method](scene, n or scene.numerics.n, _k_cut(scene))
+    terms = assemble(scene.parameters, scene.effects, scene.coupling)
+    inflow = None
+    if scene.tube.boundary == "flow":
+        f, area = scene.flow, math.pi * scene.parameters.a**2
+
+        def inflow(t):
+            return (f.J_net + f.J_osc * np.cos(f.omega_rad_per_s * np.asarray(t))) / area
+
+    return grid, RightHandSide(terms, grid, inflow)
+
+
+@dataclass
+class RunResult:
+    """Fields and work of one run (SI).
+
+    ``eps`` and ``c`` (``c/c*``, the local concentration) have shape
+    ``(n_t, N)`` on the final grid, ``z`` the node positions at the last save,
+    ``L`` the length at each save, ``Q`` the volume flux at the nodes [m^3/s].
+    """
+
+    scene: object
+    t: np.ndarray
+    z: np.ndarray
+    L: np.ndarray
+    eps: np.ndarray
+    c: np.ndarray
+    Q: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    work: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The observables of :mod:`simulate.analysis` over the last ten periods."""
+        sc = self.scene
+        n_ok = int(np.sum(np.all(np.isfinite(self.eps), axis=1)))
+        period = sc.period_s or (self.t[-1] - self.t[0]) / 10
+        dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
+        w = max(2, min(n_ok, int(round(10 * period / dt)) + 1))
+        sl = slice(n_ok - w, n_ok)
+        a = sc.parameters.a * (1 + self.eps[sl])
+        L_end = float(self.L[n_ok - 1])
+        periodic = sc.tube.boundary == "periodic"
+        size = wave_size(a, L_end, periodic)
+        net, osc = flow_stats(self.Q[sl])
+        A0, A1 = (1 + self.eps[0]) ** 2, (1 + self.eps[n_ok - 1]) ** 2
+        drift = float((A1.mean() * self.L[n_ok - 1] - A0.mean() * self.L[0]) / (A0.mean() * self.L[0]))
+        out = {
+            "status": self.status,
+            "message": self.message,
+            "seed": sc.initial.seed,
+            "t_end_s": float(self.t[n_ok - 1]),
+            "length_m": L_end,
+            "wave_size_m": size,
+            "wave_size_over_lambda_lin": size / sc.lambda_lin_m if sc.lambda_lin_m else None,
+            "period_s": dominant_period(self.eps[sl], dt),
+            "net_flow_m3_per_s": net,
+            "osc_flow_m3_per_s": osc,
+            "max_abs_eps": float(np.abs(self.eps[sl]).max()),
+            "volume_drift": drift if sc.growth is None else None,
+            "pattern": classify_pattern(self.eps[sl]) if periodic else None,
+            "work": self.work,
+        }
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` with the arrays and a ``meta`` JSON string."""
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            ours = version("active-tube")
+        except PackageNotFoundError:  # pragma: no cover - running from a checkout
+            ours = "unknown"
+        meta = {
+            "scene": self.scene.to_dict(),
+            "name": self.scene.name,
+            "seed": self.scene.initial.seed,
+            "status": self.status,
+            "message": self.message,
+            "c_is": "local concentration c/c*",
+            "work": self.work,
+            "versions": {"active-tube": ours, "numpy": np.__version__, "python": platform.python_version()},
+        }
+        path = Path(path)
+        np.savez_compressed(
+            path, t=self.t, z=self.z, L=self.L, eps=self.eps, c=self.c, Q=self.Q, meta=json.dumps(meta)
+        )
+        return path
+
+
+def _check(grid, L_of_t):
+    def check(t, y):
+        out = []
+        for i in range(y.shape[0]):
+            A = y[i, 0]
+            bad = np.flatnonzero(~(A > 0))
+            if bad.size:
+                z = float(grid.nodes(L_of_t(t[i : i + 1]))[0, bad[0]])
+                out.append(f"radius reached zero at z = {z:.4g} m, t = {t[i]:.6g} s")
+            else:
+                out.append(None)
+        return out
+
+    return check
+
+
+def _interpolate(y: np.ndarray, n_new: int, spectral: bool, periodic: bool) -> np.ndarray:
+    """Fields ``(..., N)`` on a grid of ``n_new`` points of the same tube."""
+    N = y.shape[-1]
+    if spectral:
+        spec = np.fft.rfft(y, axis=-1)
+        out = np.zeros(y.shape[:-1] + (n_new // 2 + 1,), dtype=complex)
+        out[..., : spec.shape[-1]] = spec
+        if N % 2 == 0 and n_new > N:
+            out[..., N // 2] *= 0.5  # split the old Nyquist mode between +/- frequencies
+        return np.fft.irfft(out, n=n_new, axis=-1) * (n_new / N)
+    xi_old = np.arange(N) / (N if periodic else N - 1)
+    size_new = n_new if periodic else n_new + 1
+    xi_new = np.arange(size_new) / (n_new if periodic else n_new)
+    if periodic:
+        ext = np.concatenate([y, y[..., :1]], axis=-1)
+        xi_old = np.arange(N + 1) / N
+        return np.stack([np.interp(xi_new, xi_old, row) for row in ext.reshape(-1, N + 1)]).reshape(
+            y.shape[:-1] + (size_new,)
+        )
+    return np.stack([np.interp(xi_new, xi_old, row) for row in y.reshape(-1, N)]).reshape(
+        y.shape[:-1] + (size_new,)
+    )
+
+
+def run(scene, *, progress: bool = False) -> RunResult:
+    """Integrate ``scene`` and return its :class:`RunResult`.
+
+    Raises
+    ------
+    RunFailed
+        If the run stopped early (the result up to that time is attached).
+    """
+    nu, tube = scene.numerics, scene.tube
+    L0 = tube.length_m
+    growth = scene.growth
+    t_save = np.arange(0.0, scene.run.t_end_s + 0.5 * scene.run.save_every_s, scene.run.save_every_s)
+    t_save[-1] = min(t_save[-1], scene.run.t_end_s)
+
+    def length(t):
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        if growth is None:
+            return np.full_like(t, L0)
+        return np.minimum(L0 + growth.rate_m_per_s * t, growth.final_length_m)
+
+    # Segments between refinements (one segment without growth).
+    bounds = [0.0]
+    sizes = [nu.n]
+    if growth is not None:
+        L_seg = L0
+        while 2 * L_seg < growth.final_length_m:
+            L_seg *= 2
+            bounds.append((L_seg - L0) / growth.rate_m_per_s)
+            sizes.append(sizes[-1] * 2)
+    bounds.append(math.inf)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=float(t_save[-1]), unit="s", desc=scene.name, leave=False)
+
+    def report(tmin):
+        if bar is not None:
+            bar.update(tmin - bar.n)
+
+    frames: list[np.ndarray] = []
+    times: list[float] = []
+    status, message = "ok", ""
+    work = {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0}
+    y = None
+    grid = rhs = None
+    spectral = nu.method == "spectral"
+    periodic = tube.boundary == "periodic"
+    for seg, n in enumerate(sizes):
+        grid, rhs = build_solver(scene, n)
+        t0 = bounds[seg]
+        if y is None:
+            y = initial_state(scene.initial, tube.boundary, grid, L0)
+        else:
+            y = _interpolate(y, n, spectral, periodic)
+        inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
+        seg_t = np.concatenate([[t0], inside])
+        if t0 < bounds[seg + 1] < t_save[-1]:
+            seg_t = np.concatenate([seg_t, [bounds[seg + 1]]])
+        if len(seg_t) < 2:
+            continue
+        res = integrate(
+            rhs, y, seg_t, length=length, method=nu.stepper, rtol=nu.rtol, atol=nu.atol,
+            dt=nu.dt_s, dt0=min(scene.run.save_every_s, (scene.period_s or 100.0) / 50),
+            check=_check(grid, length), progress=report,
+        )
+        work["steps"] += int(res.stats.steps[0])
+        work["rejected"] += int(res.stats.rejected[0])
+        work["nfev"] += int(res.stats.nfev)
+        work["wall_s"] += res.stats.wall_s
+        saved = int(res.saved[0])
+        keep = np.isin(seg_t[:saved], t_save)
+        if seg == 0:
+            keep[0] = True
+        else:
+            keep[0] = False
+        for j in np.flatnonzero(keep):
+            frames.append(res.y[0, j])
+            times.append(seg_t[j])
+        if res.status[0] != "ok":
+            status, message = "failed", res.message[0]
+            break
+        y = res.y[0, saved - 1 : saved]
+    if bar is not None:
+        bar.close()
+    work["cg_iterations"] = int(getattr(grid, "iterations", 0))
+
+    # Everything on the final grid; fluxes from the saved states.
+    N = grid.size
+    stack = np.stack([_interpolate(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames])
+    t = np.asarray(times)
+    Ls = length(t)
+    Q = np.stack([_node_flux(rhs, grid, ti, yi, Li) for ti, yi, Li in zip(t, stack, Ls[:, 0], strict=True)])
+    Q *= math.pi * scene.parameters.a**2
+    eps, g = fields(stack)
+    result = RunResult(
+        scene=scene, t=t, z=grid.nodes(Ls[-1:])[0], L=Ls[:, 0], eps=eps, c=g / (1 + eps) ** 2,
+        Q=Q, status=status, message=message, work=work,
+    )
+    if status != "ok":
+        raise RunFailed(message, result)
+    return result
+
+
+def _node_flux(rhs, grid, t, y, L):
+    """Volume flux per reference area at the nodes (faces averaged)."""
+    _, q, q_left = rhs.stress_and_flux(np.array([t]), y[None], np.array([[L]]))
+    q = q[0]
+    if getattr(grid, "periodic", True) and not isinstance(grid, FDGrid):
+        return q
+    if grid.periodic:
+        return 0.5 * (q + np.roll(q, 1))
+    out = np.empty(grid.size)
+    out[1:-1] = 0.5 * (q[1:] + q[:-1])
+    out[0] = q_left[0] if q_left is not None else (0.0 if not grid.fixed_left else q[0])
+    out[-1] = q[-1] if grid.fixed_right else 0.0
+    return out
+
