@@ -44,13 +44,11 @@ from __future__ import annotations
 import copy
 import json
 import math
+import numbers
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-
-import numpy as np
 
 from stability.model import COUPLINGS, EFFECTS, Model
 from stability.parameters import ParameterError, Parameters
@@ -61,6 +59,7 @@ __all__ = [
     "METHODS",
     "NOISE_BASES",
     "REGULARISATIONS",
+    "SCENES_DIR",
     "SECTIONS",
     "STEPPERS",
     "Flow",
@@ -257,10 +256,15 @@ class Scene:
 # ----------------------------------------------------------------------
 # Loading
 # ----------------------------------------------------------------------
+# Beside this module, not importlib.resources.files("simulate"): when a test tree
+# has a ``simulate/`` folder without ``__init__.py`` on sys.path, ``simulate``
+# becomes a namespace package and files() answers that folder instead.
+SCENES_DIR = Path(__file__).resolve().parent / "scenes"
+
+
 def shipped_scenes() -> tuple[str, ...]:
     """Names of the scenes shipped in ``simulate/scenes/``."""
-    folder = resources.files("simulate") / "scenes"
-    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")))
+    return tuple(sorted(p.stem for p in SCENES_DIR.glob("*.toml")))
 
 
 def load_scene(source: str | Path, overrides: Sequence[str] = ()) -> Scene:
@@ -289,7 +293,7 @@ def load_scene(source: str | Path, overrides: Sequence[str] = ()) -> Scene:
                 f"no scene file or shipped scene named {str(source)!r}; "
                 f"shipped: {', '.join(shipped_scenes())}"
             )
-        path = Path(str(resources.files("simulate") / "scenes" / f"{name}.toml"))
+        path = SCENES_DIR / f"{name}.toml"
         where = path.name
     try:
         data = tomllib.loads(path.read_bytes().decode("utf-8"))
@@ -349,7 +353,9 @@ def _fmt(value: object) -> str:
         return json.dumps(value)
     if isinstance(value, dict):
         return "a table"
-    return repr(value) if isinstance(value, (int, float)) else str(value)
+    if isinstance(value, numbers.Integral):
+        return repr(int(value))
+    return repr(float(value)) if isinstance(value, numbers.Real) else str(value)
 
 
 class _Table:
@@ -387,7 +393,7 @@ class _Table:
         strict: bool = True,
     ) -> float:
         value = self.table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise self.error(f"{key} must be a number, got {_fmt(value)}")
         if not math.isfinite(value):
             raise self.error(f"{key} must be finite, got {_fmt(value)}")
@@ -397,11 +403,11 @@ class _Table:
 
     def integer(self, key: str, default: int, *, low: int) -> int:
         value = self.table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise self.error(f"{key} must be an integer, got {_fmt(value)}")
         if value < low:
             raise self.error(f"{key} must be >= {low}, got {_fmt(value)}")
-        return value
+        return int(value)
 
     def choice(self, key: str, default: str, choices: Sequence[str]) -> str:
         value = self.table.get(key, default)
@@ -449,13 +455,10 @@ def _said(t: _Table, key: str, value: float) -> str:
 
 
 def _spectrum(params: Parameters, model: Model) -> tuple[Spectrum | None, str]:
-    # The closed forms are NaN where they do not exist (Spectrum reports None);
-    # keep numpy from raising on that under strict error settings.
-    with np.errstate(all="ignore"):
-        try:
-            return analyse(params, model), ""
-        except RuntimeError as exc:  # the derivation does not cover this model
-            return None, f"the linear spectrum cannot be computed: {_one_line(exc)}"
+    try:
+        return analyse(params, model), ""
+    except RuntimeError as exc:  # the derivation does not cover this model
+        return None, f"the linear spectrum cannot be computed: {_one_line(exc)}"
 
 
 def _build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scene:
@@ -626,6 +629,6 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
     if basis == "modes" and 2 * count >= n:
         raise i.error(
             f'noise_modes = {count} (noise_basis = "modes") is not resolved by '
-            f"n = {n} points; needs n > {2 * count}"
+            f"n = {n} points; needs n > {2 * count} or fewer noise_modes"
         )
     return Initial("noise", noise, 0, seed, basis, count)
