@@ -431,7 +431,7 @@ class _Units:
         self.period_s = spectrum.period_s if spectrum else None
         self.omega = spectrum.omega_rad_per_s if spectrum else None
         self.band_edge = spectrum.stationary_band_edge_k_per_m if spectrum else None
-        self.reason = (spectrum.reason if spectrum else None) or reason
+        self.reason = (spectrum.reason if spectrum else None) or reason or "no reason given"
 
     def length(self, t: _Table, key: str, value: float) -> float:
         if self.lambda_lin_m is None:

@@ -507,3 +507,13 @@ def test_numpy_scalars_are_numbers_and_come_back_as_python_ones():
     assert type(s.numerics.n) is int and s.numerics.n == 256
     assert s.tube.length_m == 1.5 * LAM
     json.dumps(s.to_dict())
+
+
+def test_a_model_the_linear_theory_cannot_handle_loads_in_si_units_only(tmp_path):
+    # Without diffusion the derivation of the spectrum has no k -> oo branch.
+    path = write(tmp_path, "[effects]\ndiffusion = false\n")
+    with pytest.raises(SceneError, match=r"\[tube\] length .* cannot be computed"):
+        load_scene(path)
+    s = load_scene(path, ["tube.length_m=0.01", "run.t_end_s=60"])
+    assert "diffusion" not in s.effects
+    assert (s.lambda_lin_m, s.period_s, s.omega_rad_per_s, s.band_edge_k_per_m) == (None,) * 4
