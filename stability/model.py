@@ -184,6 +184,8 @@ class Model:
         volume, chemical = self.paper_equations
         volume = volume.subs(subs).doit() / a_s**2
         chemical = chemical.subs(subs).doit() / C_s
+        # p_c cancels between the reaction and C*; sympy leaves it as p_c/p_c.
+        chemical = chemical.subs(_p_c, 1)
         return volume, chemical
 
     # ------------------------------------------------------------------
