@@ -1,0 +1,536 @@
+"""The ``stability`` command: λ_lin, ω, the criteria, the dispersion relation and Fig 1B.
+
+::
+
+    stability report                       # readable summary at the paper's parameters
+    stability lambda-lin --json            # machine-readable
+    stability criteria --symbolic          # the derived expressions (sympy)
+    stability dispersion --k 884,2000      # s_±(k), k in 1/m
+    stability phase-diagram -o figures/fig1b_phase_diagram.png
+
+Every subcommand takes ``--param NAME=VALUE`` (repeatable, SI units),
+``--coupling {local,integrated}`` and ``--json``.  Bad input is a one-line
+error on stderr and exit status 2.  Heavy imports (sympy, scipy, matplotlib)
+happen inside the subcommands so that start-up stays short; derived
+expressions come from the disk cache of :mod:`stability.cache`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import textwrap
+from typing import Any
+
+from .parameters import PARAMETER_NAMES, ParameterError, Parameters, parse_assignments
+
+__all__ = ["main"]
+
+_PROG = "stability"
+#: Unit and meaning of each parameter, for the report.
+_DESCRIPTION = {
+    "mu": ("Pa s", "cytoplasm viscosity"),
+    "a": ("m", "equilibrium radius a*"),
+    "E": ("Pa", "elastic modulus"),
+    "eta": ("Pa s", "wall viscosity"),
+    "kappa": ("Pa", "non-linear elasticity"),
+    "sigma0": ("Pa", "active tension"),
+    "D": ("m^2/s", "diffusivity"),
+    "d_c": ("m/s", "capture rate"),
+    "eps_c": ("-", "stretch scale of release"),
+    "eps_sigma": ("-", "stretch scale of fibre overlap"),
+}
+
+
+class UsageError(ValueError):
+    """Bad command-line input other than a parameter; the message names it."""
+
+
+# ----------------------------------------------------------------------
+# Input
+# ----------------------------------------------------------------------
+def _parameters(items: list[str]) -> Parameters:
+    return Parameters.from_mapping(parse_assignments(items))
+
+
+def parse_wavenumbers(items: list[str]) -> list[float]:
+    """``["884", "1e3,2e3"]`` -> floats; each must be finite and positive."""
+    out = []
+    for item in items:
+        for text in item.split(","):
+            text = text.strip()
+            if not text:
+                raise UsageError(f"--k {item!r} has an empty value")
+            try:
+                value = float(text)
+            except ValueError:
+                raise UsageError(f"--k value {text!r} is not a number") from None
+            if not math.isfinite(value) or value <= 0:
+                raise UsageError(f"--k value {text!r} must be finite and positive (1/m)")
+            out.append(value)
+    return out
+
+
+# ----------------------------------------------------------------------
+# Shared output
+# ----------------------------------------------------------------------
+def _model(coupling: str):
+    from .model import Model
+
+    return Model(coupling=coupling)
+
+
+def _other(coupling: str) -> str:
+    return "integrated" if coupling == "local" else "local"
+
+
+def _payload(params: Parameters, spectrum) -> dict[str, Any]:
+    """The JSON every subcommand prints: the spectrum, the parameters.
+
+    ``lambda_lin_m`` is null unless an oscillatory mode grows (``reason`` says
+    why); ``lambda_lin_closed_form_m`` is the derived closed form wherever it
+    is real.
+    """
+    out = spectrum.as_dict()
+    out["lambda_lin_closed_form_m"] = out["lambda_lin_m"]
+    if not spectrum.oscillatory:
+        out["lambda_lin_m"] = None
+    out["effective_stiffness_Pa"] = -params.eta * spectrum.growth_rate_limit_per_s
+    out["parameters"] = params.as_dict()
+    return out
+
+
+def _fmt(value: float | None, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:
+    if value is None:
+        return "none"
+    return f"{value * scale:.{digits}g}{' ' + unit if unit else ''}"
+
+
+def _mm(value: float | None) -> str:
+    return _fmt(value, "mm", 1e3, digits=5)
+
+
+def _verdict(sp_, params: Parameters) -> str:
+    """One sentence on what the dispersion relation predicts."""
+    stiff = -params.eta * sp_.growth_rate_limit_per_s
+    if not sp_.unstable:
+        return (
+            f"the uniform state is linearly stable: sup Re s = {sp_.sup_growth_rate_per_s:.3g} 1/s,"
+            f" Re s -> {sp_.growth_rate_limit_per_s:.3g} 1/s as k -> oo (effective stiffness"
+            f" -eta*lim s = {stiff:.3g} Pa > 0); no lambda_lin, no oscillation"
+        )
+    if sp_.oscillatory:
+        return (
+            f"oscillatory instability at lambda = {_mm(sp_.lambda_max_m)}, growth rate"
+            f" {sp_.growth_rate_per_s:.4g} 1/s, period {sp_.period_s:.4g} s"
+        )
+    sup = sp_.sup_growth_rate_per_s
+    return f"stationary instability only ({sp_.reason}); sup Re s = {sup:.3g} 1/s"
+
+
+def _analyse(params: Parameters, coupling: str):
+    from .spectrum import analyse
+
+    return analyse(params, _model(coupling))
+
+
+def _emit(args: argparse.Namespace, payload: dict[str, Any], lines: list[str]) -> None:
+    if args.json:
+        json.dump(payload, sys.stdout, indent=2, default=float)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write("\n".join(lines) + "\n")
+
+
+def _lambda_lines(sp_) -> list[str]:
+    if sp_.oscillatory:
+        approx = sp_.lambda_lin_approx_m
+        rel = "" if approx is None else f"  ({(approx / sp_.lambda_lin_m - 1) * 100:+.1f} %)"
+        derived = _mm(sp_.lambda_lin_m) if sp_.lambda_lin_m else "none (no interior maximum)"
+        return [
+            f"  derived closed form      {derived}",
+            f"  paper's formula          {_mm(sp_.lambda_lin_paper_m)}",
+            f"  paper's approximation    {_mm(approx)}{rel if sp_.lambda_lin_m else ''}",
+            f"  exact argmax of Re s     {_mm(sp_.lambda_max_m)}  (over the oscillatory modes)",
+        ]
+    lines = [f"  none: {sp_.reason}"]
+    if sp_.lambda_lin_paper_m is not None:
+        lines.append(
+            f"  (the paper's formula evaluates to {_mm(sp_.lambda_lin_paper_m)} here,"
+            " but that mode does not grow)"
+        )
+    return lines
+
+
+def _at_x_star(params: Parameters, sp_, coupling: str) -> tuple[float, float] | None:
+    """tr M and det M - (tr M)^2/4 at the derived trace maximum x*, if it exists."""
+    if sp_.lambda_lin_m is None:
+        return None
+    from .spectrum import model_functions
+
+    f = model_functions(_model(coupling))
+    v = [getattr(params, name) for name in PARAMETER_NAMES]
+    xs = (2 * math.pi / sp_.lambda_lin_m) ** 2
+    tr, det = float(f.trace(xs, *v)), float(f.det(xs, *v))
+    return tr, det - tr**2 / 4
+
+
+def _criteria_lines(sp_, params: Parameters, coupling: str) -> list[str]:
+    from .phase_diagram import REGIONS, classify
+
+    A = params.sigma0 / params.eps_sigma - params.E
+    if A > 0:
+        alpha = f"alpha = {sp_.alpha:.4g} {'>' if sp_.alpha > 1 else '<='} 1"
+    else:
+        alpha = f"alpha not real: sigma0/eps_sigma - E = {A:.4g} Pa"
+    bound = 1 + sp_.alpha**2
+    beta = f"beta = {sp_.beta:.4g} {'>' if sp_.beta > bound else '<='} 1 + alpha^2 = {bound:.4g}"
+    if A <= 0:
+        beta = f"beta = {sp_.beta:.4g}; 1 + alpha^2 needs a real alpha"
+    yes = {True: "yes", False: "no"}
+    star = _at_x_star(params, sp_, coupling)
+    if star is None:
+        tr_line = ("tr M has no interior maximum x*", "no", "")
+        w_line = ("no x*", "no", "")
+    else:
+        tr_line = (
+            f"trace maximum tr M(x*) = {star[0]:.4g} 1/s",
+            yes[star[0] > 0],
+            "<=> alpha > 1, an identity",
+        )
+        w_line = (
+            f"complex pair at x*: omega^2 = {star[1]:.3g} 1/s^2",
+            yes[star[1] > 0],
+            "its D -> 0 limit is beta > 1 + alpha^2",
+        )
+    grows = (
+        f"an oscillatory mode grows: max Re s = {sp_.growth_rate_per_s:.4g} 1/s"
+        if sp_.oscillatory
+        else "an oscillatory mode grows"
+    )
+    region, _ = classify(params.as_dict(), _model(coupling))
+    rows = [
+        ("instability", "paper", alpha, yes[sp_.paper_unstable], ""),
+        (
+            "",
+            "exact",
+            f"some k has Re s > 0: sup Re s = {sp_.sup_growth_rate_per_s:.4g} 1/s",
+            yes[sp_.unstable],
+            "",
+        ),
+        ("", "exact", *tr_line),
+        ("oscillations", "paper", beta, yes[sp_.paper_oscillatory and sp_.paper_unstable], ""),
+        ("", "exact", *w_line),
+        ("", "exact", grows, yes[sp_.oscillatory], ""),
+        ("Fig 1B", "exact", "fastest mode with lambda >= 10 a*", REGIONS[int(region)], ""),
+    ]
+    return [f"  {a:<13}{b:<7}{c:<52}{d:<5}{e}".rstrip() for a, b, c, d, e in rows]
+
+
+def _band_line(sp_, params: Parameters) -> str:
+    band = sp_.stationary_band_m
+    if band is None:
+        return "  none: no real eigenvalue is positive"
+    lo, hi = band
+    longest = 2 * math.pi * params.a / 1e-4  # the longest wavelength analyse() examines
+    if hi >= 0.999 * longest:
+        where = f"every lambda > {_mm(lo)}" if lo > 0 else "every wavelength"
+        where += f" (up to the longest examined, {_mm(longest)})"
+    elif lo == 0.0:
+        where = f"lambda < {_mm(hi)} (= {hi / params.a:.3g} a*)"
+    else:
+        where = f"{_mm(lo)} < lambda < {_mm(hi)}"
+    out = f"  {where}: a real eigenvalue > 0"
+    if lo == 0.0:
+        out += f"; Re s -> {sp_.growth_rate_limit_per_s:.4g} 1/s as k -> oo"
+        if hi < 10 * params.a:
+            out += "\n  (wavelengths below 10 a*, where lubrication theory does not hold)"
+    return out
+
+
+# ----------------------------------------------------------------------
+# Subcommands
+# ----------------------------------------------------------------------
+def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
+    sp_ = _analyse(params, args.coupling)
+    other = _analyse(params, _other(args.coupling))
+    payload = _payload(params, sp_)
+    payload["other_coupling"] = _payload(params, other)
+    default = Parameters()
+    lines = [
+        f"Active tube: linear stability of the uniform state ({args.coupling} coupling)",
+        "",
+        "Parameters (SI)",
+    ]
+    for name in PARAMETER_NAMES:
+        value = getattr(params, name)
+        mark = "" if value == getattr(default, name) else "   (changed)"
+        unit, meaning = _DESCRIPTION[name]
+        lines.append(f"  {name:<10}= {value:<12.6g} {unit:<6} {meaning}{mark}")
+    lines += ["", "Criteria (paper's closed form, and exact from the dispersion relation)"]
+    lines += _criteria_lines(sp_, params, args.coupling)
+    lines += ["", "Most unstable wavelength lambda_lin"] + _lambda_lines(sp_)
+    lines += ["", "Fastest oscillatory mode"]
+    if sp_.oscillatory:
+        lines.append(f"  growth rate              {sp_.growth_rate_per_s:.4g} 1/s")
+        lines.append(
+            f"  omega                    {sp_.omega_rad_per_s:.4g} rad/s"
+            f"  (closed form {_fmt(sp_.omega_closed_form_rad_per_s)})"
+        )
+        lines.append(f"  period                   {sp_.period_s:.4g} s")
+    else:
+        lines.append(f"  none: {sp_.reason}")
+    lines += ["", "Stationary band (a positive real eigenvalue)", _band_line(sp_, params)]
+    name = "C = pi a^2 c, as printed" if other.coupling == "integrated" else "the local c"
+    lines += ["", f"The other coupling ({other.coupling}: stress proportional to {name}) predicts"]
+    lines += textwrap.wrap(_verdict(other, params), 96, initial_indent="  ", subsequent_indent="  ")
+    if args.coupling == "integrated":
+        lines.append("  The local coupling is the one that reproduces the paper's closed forms.")
+    elif not other.oscillatory:
+        lines.append(
+            "  It does not reproduce the paper's lambda_lin and omega; the local coupling does."
+        )
+    _emit(args, payload, lines)
+    return 0
+
+
+def cmd_lambda_lin(args: argparse.Namespace, params: Parameters) -> int:
+    sp_ = _analyse(params, args.coupling)
+    payload = _payload(params, sp_)
+    lines = [f"lambda_lin ({args.coupling} coupling)"] + _lambda_lines(sp_)
+    if sp_.oscillatory:
+        lines.append(
+            f"  growth rate {sp_.growth_rate_per_s:.4g} 1/s, omega {sp_.omega_rad_per_s:.4g}"
+            f" rad/s, period {sp_.period_s:.4g} s"
+        )
+    if args.symbolic:
+        exprs = _lambda_lin_expressions(_model(args.coupling))
+        payload["symbolic"] = _symbolic_payload(exprs)
+        lines += _symbolic_lines(exprs)
+    _emit(args, payload, lines)
+    return 0
+
+
+def cmd_criteria(args: argparse.Namespace, params: Parameters) -> int:
+    sp_ = _analyse(params, args.coupling)
+    payload = _payload(params, sp_)
+    lines = [f"Criteria ({args.coupling} coupling)"] + _criteria_lines(sp_, params, args.coupling)
+    if args.symbolic:
+        exprs = _criteria_expressions(_model(args.coupling))
+        payload["symbolic"] = _symbolic_payload(exprs)
+        lines += _symbolic_lines(exprs)
+    _emit(args, payload, lines)
+    return 0
+
+
+def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
+    import numpy as np
+
+    from .spectrum import eigenvalues
+
+    ks = parse_wavenumbers(args.k) if args.k else list(np.geomspace(1e-3, 10, 13) / params.a)
+    sp_ = _analyse(params, args.coupling)
+    s = eigenvalues(params, np.array(ks), _model(args.coupling))
+    payload = _payload(params, sp_)
+    payload["k_per_m"] = [float(v) for v in ks]
+    payload["wavelength_m"] = [2 * math.pi / v for v in ks]
+    payload["s_real"] = [[float(s[0, i].real), float(s[1, i].real)] for i in range(len(ks))]
+    payload["s_imag"] = [[float(s[0, i].imag), float(s[1, i].imag)] for i in range(len(ks))]
+    lines = [
+        f"Dispersion relation s_+-(k) ({args.coupling} coupling); s in 1/s",
+        f"  {'k [1/m]':>11} {'lambda [mm]':>12} {'Re s+':>12} {'Im s+':>12}"
+        f" {'Re s-':>12} {'Im s-':>12}",
+    ]
+    for i, kv in enumerate(ks):
+        lines.append(
+            f"  {kv:>11.5g} {2e3 * math.pi / kv:>12.5g} {s[0, i].real:>12.4e}"
+            f" {s[0, i].imag:>12.4e} {s[1, i].real:>12.4e} {s[1, i].imag:>12.4e}"
+        )
+    _emit(args, payload, lines)
+    return 0
+
+
+def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
+    from .phase_diagram import phase_diagram
+
+    if args.n is not None and args.n < 2:
+        raise UsageError(f"--n {args.n} must be at least 2")
+    if not args.output.lower().endswith((".png", ".pdf")):
+        raise UsageError(f"--output {args.output!r} must end in .png or .pdf")
+    try:
+        diagram, paths = phase_diagram(
+            args.output, params, _model(args.coupling), quick=args.quick, n=args.n
+        )
+    except OSError as exc:
+        raise UsageError(f"cannot write {args.output!r}: {exc.strerror or exc}") from None
+    payload = _payload(params, _analyse(params, args.coupling))
+    payload.update(
+        files=[str(p) for p in paths],
+        seconds=diagram.seconds,
+        counts=diagram.counts(),
+        grid=list(diagram.region.shape),
+        paper_point=list(diagram.paper_point),
+    )
+    lines = [
+        f"wrote {', '.join(str(p) for p in paths)} in {diagram.seconds:.2f} s",
+        "  grid points: " + ", ".join(f"{k} {v}" for k, v in diagram.counts().items()),
+    ]
+    _emit(args, payload, lines)
+    return 0
+
+
+# ----------------------------------------------------------------------
+# Symbolic output
+# ----------------------------------------------------------------------
+def _lambda_lin_expressions(model) -> dict[str, Any]:
+    """Derived and printed λ_lin (sympy), for ``--symbolic``."""
+    from .closed_forms import derive, printed
+
+    d, p = derive(model), printed()
+    return {
+        "x_star = k*^2, derived (d tr M / d k^2 = 0)": d.x_star,
+        "lambda_lin, derived = 2 pi / sqrt(x_star)": d.lambda_lin,
+        "lambda_lin, printed": p.lambda_lin,
+        "lambda_lin, printed approximation": p.lambda_lin_approx,
+    }
+
+
+def _criteria_expressions(model) -> dict[str, Any]:
+    """Printed criteria and their derived counterparts (sympy), for ``--symbolic``.
+
+    The derived ones are written with :math:`A=\\sigma_0/\\epsilon_\\sigma-E>0`
+    (substituting :math:`\\sigma_0=\\epsilon_\\sigma(E+A)`), which lets sympy
+    take the square roots.
+    """
+    import sympy as sp
+
+    from .closed_forms import derive, printed
+    from .model import SYMBOLS as S
+
+    d, p = derive(model), printed()
+    A = sp.Symbol("A", positive=True)
+    sub = {S["sigma0"]: S["eps_sigma"] * (S["E"] + A)}
+    out: dict[str, Any] = {
+        "alpha, printed (unstable if > 1)": p.alpha,
+        "beta, printed (oscillatory if > 1 + alpha^2)": p.beta,
+    }
+    if d.trace_max is None:
+        out["eta tr M(x_star), derived"] = None
+        return out
+    tr = sp.simplify((S["eta"] * d.trace_max).subs(sub))
+    identity = (sp.sqrt(A) - sp.sqrt(16 * S["mu"] * S["D"] / S["a"] ** 2)) ** 2 - 2 * S["d_c"] * S[
+        "eta"
+    ] / S["a"]
+    out["eta tr M(x_star), derived (unstable if > 0)"] = tr
+    out["eta tr M(x_star) - [(sqrt(A) - sqrt(16 mu D/a^2))^2 - 2 d_c eta/a], simplified"] = (
+        sp.simplify(tr - identity)
+    )
+    w2 = sp.simplify((d.omega**2).subs(sub))
+    out["omega^2 = det M - tr M^2/4 at x_star, derived (complex pair if > 0)"] = w2
+    out["omega^2 at D = 0 minus (d_c/a)^2 (beta^2 - (1 + alpha^2)^2), simplified"] = sp.simplify(
+        w2.subs(S["D"], 0)
+        - ((S["d_c"] / S["a"]) ** 2 * (p.beta**2 - (1 + p.alpha**2) ** 2)).subs(sub).subs(S["D"], 0)
+    )
+    return out
+
+
+def _symbolic_payload(exprs: dict) -> dict[str, Any]:
+    import sympy as sp
+
+    return {
+        name: None if e is None else {"latex": sp.latex(e), "sympy": sp.sstr(e)}
+        for name, e in exprs.items()
+    }
+
+
+def _symbolic_lines(exprs: dict) -> list[str]:
+    import sympy as sp
+
+    lines = [""]
+    for name, e in exprs.items():
+        lines.append(f"{name}:")
+        body = "  (does not exist for this model)" if e is None else sp.pretty(e, num_columns=100)
+        lines += ["  " + row for row in body.splitlines()] + [""]
+    return lines
+
+
+# ----------------------------------------------------------------------
+# Parser
+# ----------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``stability``."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=f"set a parameter (SI), repeatable; names: {', '.join(PARAMETER_NAMES)}",
+    )
+    common.add_argument(
+        "--coupling",
+        choices=("local", "integrated"),
+        default="local",
+        help="contractile stress proportional to the local c (default, reproduces"
+        " the paper's closed forms) or to the integrated C (as printed)",
+    )
+    common.add_argument("--json", action="store_true", help="machine-readable output")
+
+    parser = argparse.ArgumentParser(prog=_PROG, description=__doc__.split("\n", 1)[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub.add_parser("report", parents=[common], help="readable summary").set_defaults(run=cmd_report)
+    for name, run, what in (
+        ("lambda-lin", cmd_lambda_lin, "the most unstable wavelength"),
+        ("criteria", cmd_criteria, "the instability and oscillation criteria"),
+    ):
+        p = sub.add_parser(name, parents=[common], help=what)
+        p.add_argument(
+            "--symbolic", action="store_true", help="also print the derived sympy expressions"
+        )
+        p.set_defaults(run=run)
+    p = sub.add_parser("dispersion", parents=[common], help="the eigenvalues s_+-(k)")
+    p.add_argument(
+        "--k",
+        action="append",
+        default=[],
+        metavar="K",
+        help="wavenumber in 1/m; repeatable or a comma list (default: a log grid)",
+    )
+    p.set_defaults(run=cmd_dispersion)
+    p = sub.add_parser("phase-diagram", parents=[common], help="Fig 1B (PNG and PDF)")
+    p.add_argument(
+        "-o",
+        "--output",
+        default="figures/fig1b_phase_diagram.png",
+        help="output path; the other of .png/.pdf is written beside it",
+    )
+    p.add_argument("--quick", action="store_true", help="a coarse 40x40 grid")
+    p.add_argument("--n", type=int, default=None, help="grid points per axis (default 150)")
+    p.set_defaults(run=cmd_phase_diagram)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``stability``; returns the exit status (2 for bad input)."""
+    args = build_parser().parse_args(argv)
+    try:
+        params = _parameters(args.param)
+        import numpy as np
+
+        with np.errstate(over="raise"):
+            return args.run(args, params)
+    except (ParameterError, UsageError) as exc:
+        message = str(exc)
+    except (FloatingPointError, OverflowError) as exc:
+        message = (
+            f"the --param values overflow floating point in the dispersion relation ({exc});"
+            " use physically sized values"
+        )
+    print(f"{_PROG}: error: {message}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
