@@ -67,6 +67,20 @@ class RightHandSide:
 
     def __call__(self, t, y, L):
         self.nfev += 1
+        # A stage of a too-long step can leave the physical states (A <= 0 is
+        # a radius through zero).  Such members get NaN tendencies, so the
+        # stepper rejects the step or, at fixed steps, fails that member with a
+        # message, instead of the elliptic solver failing for the whole batch.
+        bad = ~np.all(np.isfinite(y) & (y[:, :1] > 0), axis=(1, 2))
+        if bad.any():
+            y = y.copy()
+            y[bad] = 1.0
+            dy = self._tendencies(t, y, L)
+            dy[bad] = np.nan
+            return dy
+        return self._tendencies(t, y, L)
+
+    def _tendencies(self, t, y, L):
         T, grid = self.terms, self.grid
         eps, g = fields(y)
         A = y[:, 0]

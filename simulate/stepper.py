@@ -226,7 +226,10 @@ def integrate(
         failed: dict[int, str] = {}
         for idx in rej:
             if dt is not None:
-                failed[idx] = f"the state became non-finite at t = {t[idx]:.6g} s"
+                failed[idx] = (
+                    f"the fixed step dt = {ha[np.searchsorted(active, idx)]:.3g} s left the physical "
+                    f"states (radius through zero or overflow) at t = {t[idx]:.6g} s; use a smaller dt_s"
+                )
             elif h[idx] < dt_min * max(1.0, abs(t[idx])):
                 failed[idx] = f"step size collapsed to {h[idx]:.3g} s at t = {t[idx]:.6g} s"
         if check is not None and acc.size:
