@@ -114,16 +114,21 @@ def test_volume_is_conserved_to_round_off_in_periodic_tubes(method):
     assert abs(summary["volume_drift"]) < 1e-13
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open finding: seeds 0-2 give wave sizes 0.90, 1.61, 1.42 lambda_lin (median 1.42), "
-    "not within 25 % of lambda_lin as the paper's Fig 2A suggests; under investigation "
-    "(wave-size definition for non-periodic tubes, closed-end flux)",
+CLOSED_FINDING = (
+    "open finding: with the Methods' closed ends (radius and concentration held, flux free) "
+    "seeds 0-2 give wave sizes 0.90, 1.51, 1.51 lambda_lin (median 1.51), not within 25 %; "
+    "with sealed ends (no flux) the same seeds give 0.69, 1.01, 1.10 (median 1.01)"
 )
-def test_closed_tube_wave_size_near_lambda_lin():
-    # Closed tube, L = 3 lambda_lin, saturated pattern: median over three seeds.
+
+
+@pytest.mark.parametrize(
+    "boundary",
+    ["sealed", pytest.param("closed", marks=pytest.mark.xfail(strict=True, reason=CLOSED_FINDING))],
+)
+def test_bounded_tube_wave_size_near_lambda_lin(boundary):
+    # L = 3 lambda_lin, 60 periods, saturated pattern: median over three seeds.
     sizes = []
     for seed in range(3):
-        sc = load_scene("fig2_closed", [f"initial.seed={seed}", "run.periods=40"])
+        sc = load_scene("fig2_closed", [f"initial.seed={seed}", f'tube.boundary="{boundary}"'])
         sizes.append(run(sc).summary()["wave_size_over_lambda_lin"])
     assert abs(np.median(sizes) - 1) < 0.25, sizes
