@@ -4,6 +4,7 @@
 
     simulate run SCENE [-o PATH] [--set SECTION.KEY=VALUE ...] [--json] [--quiet]
     simulate scenes
+    simulate ensemble | sweep | travelling-wave ...   (see --help of each)
 
 ``SCENE`` is a TOML file or the name of a shipped scene (``simulate scenes``
 lists them).  Exit status: 0 on success, 2 for bad input (a one-line message
@@ -13,14 +14,25 @@ naming the culprit), 1 when a run fails (what it had computed is written).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["main", "COMMANDS"]
+
+#: Subcommands that live in their own modules: ``name -> (module, help)``.  Each
+#: module has ``configure(parser)`` (adds its arguments) and ``main(args) -> int``;
+#: it is imported only when its command runs.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "ensemble": ("simulate.ensemble", "many independent runs of one scene (seeds)"),
+    "sweep": ("simulate.sweep", "runs over a grid of scene values"),
+    "travelling-wave": ("simulate.travelling", "travelling waves continued in tube length"),
+}
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; only ``command``'s module (if any) is imported."""
     p = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run one scene")
@@ -30,6 +42,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     sub.add_parser("scenes", help="list the shipped scenes")
+    for name, (module, text) in COMMANDS.items():
+        q = sub.add_parser(name, help=text)
+        q.set_defaults(module=module)
+        if name == command:
+            try:
+                importlib.import_module(module).configure(q)
+            except ModuleNotFoundError:
+                pass
     return p
 
 
@@ -53,8 +73,17 @@ def _print_summary(summary: dict, as_json: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parser(argv[0] if argv else None).parse_args(argv)
     from .scene import SceneError, load_scene, shipped_scenes
+
+    if getattr(args, "module", None):
+        try:
+            module = importlib.import_module(args.module)
+        except ModuleNotFoundError:
+            print(f"simulate: error: {args.command} is not built yet", file=sys.stderr)
+            return 2
+        return int(module.main(args))
 
     if args.command == "scenes":
         print("\n".join(shipped_scenes()))
