@@ -328,9 +328,9 @@ def cmd_criteria(args: argparse.Namespace, params: Parameters) -> int:
 def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
     import numpy as np
 
+    ks = parse_wavenumbers(args.k) if args.k else list(np.geomspace(1e-3, 10, 13) / params.a)
     from .spectrum import eigenvalues
 
-    ks = parse_wavenumbers(args.k) if args.k else list(np.geomspace(1e-3, 10, 13) / params.a)
     sp_ = _analyse(params, args.coupling)
     s = eigenvalues(params, np.array(ks), _model(args.coupling))
     payload = _payload(params, sp_)
@@ -353,12 +353,12 @@ def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
 
 
 def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
-    from .phase_diagram import phase_diagram
-
     if args.n is not None and args.n < 2:
         raise UsageError(f"--n {args.n} must be at least 2")
     if not args.output.lower().endswith((".png", ".pdf")):
         raise UsageError(f"--output {args.output!r} must end in .png or .pdf")
+    from .phase_diagram import phase_diagram
+
     try:
         diagram, paths = phase_diagram(
             args.output, params, _model(args.coupling), quick=args.quick, n=args.n
