@@ -18,8 +18,8 @@ Command
     PNG and a PDF beside it.  ``--quick`` uses a 40 x 40 grid.
 
 Runtime
-    About 4 s in all (1.3 s for the grid) with a warm derivation cache; add
-    about 3 s for the sympy derivation when the cache is empty.
+    About 3 s with a warm derivation cache (1.3 s of it the 150 x 150 grid),
+    about 8 s with an empty one (``ACTIVE_TUBE_CACHE``); ``--quick`` 2 s.
 """
 
 from __future__ import annotations

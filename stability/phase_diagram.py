@@ -321,7 +321,9 @@ def plot(diagram: PhaseDiagram, path: str | Path) -> list[Path]:
     other = path.with_suffix(".pdf" if path.suffix.lower() != ".pdf" else ".png")
     written = []
     for target in (path, other):
-        fig.savefig(target, dpi=150)
+        # No creation date in the PDF, so that regenerating an unchanged figure changes no byte.
+        meta = {"CreationDate": None} if target.suffix.lower() == ".pdf" else {}
+        fig.savefig(target, dpi=150, metadata=meta)
         written.append(target)
     plt.close(fig)
     return written
