@@ -113,8 +113,13 @@ class RunResult:
         periodic = sc.tube.boundary == "periodic"
         size = wave_size(a, L_end, periodic)
         net, osc = flow_stats(self.Q[sl])
-        A0, A1 = (1 + self.eps[0]) ** 2, (1 + self.eps[n_ok - 1]) ** 2
-        drift = float((A1.mean() * self.L[n_ok - 1] - A0.mean() * self.L[0]) / (A0.mean() * self.L[0]))
+        # The finite-volume end nodes own half cells: the volume is the trapezoid sum.
+        w = np.ones(self.eps.shape[-1])
+        if not periodic:
+            w[[0, -1]] = 0.5
+        v0 = np.sum(w * (1 + self.eps[0]) ** 2) * self.L[0]
+        v1 = np.sum(w * (1 + self.eps[n_ok - 1]) ** 2) * self.L[n_ok - 1]
+        drift = float((v1 - v0) / v0)
         out = {
             "status": self.status,
             "message": self.message,
