@@ -478,7 +478,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     common.add_argument("--json", action="store_true", help="machine-readable output")
 
-    parser = argparse.ArgumentParser(prog=_PROG, description=__doc__.split("\n", 1)[0])
+    parser = argparse.ArgumentParser(
+        prog=_PROG, description="Linear stability of the active tube (Julien & Alim, PNAS 2018)."
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sub.add_parser("report", parents=[common], help="readable summary").set_defaults(run=cmd_report)
     for name, run, what in (
