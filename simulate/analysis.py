@@ -82,7 +82,10 @@ def _directionality(eps: np.ndarray, j: int) -> float:
 
 
 def classify_pattern(eps: np.ndarray) -> str:
-    """The Fig 3 class of periodic-tube frames ``eps`` ``(n_t, N)`` (rule in the module docstring)."""
+    """The Fig 3 class of periodic-tube frames ``eps`` ``(n_t, N)``.
+
+    The rule is in the module docstring.
+    """
     x = eps - eps.mean(axis=-1, keepdims=True)
     psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
     if psd[1:].max() <= 1e-20:

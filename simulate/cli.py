@@ -37,8 +37,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run one scene")
     r.add_argument("scene", help="a scene file, or the name of a shipped scene")
-    r.add_argument("-o", "--output", help="the .npz to write (default: beside the scene, or ./NAME.npz)")
-    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    r.add_argument(
+        "-o", "--output", help="the .npz to write (default: beside the scene, or ./NAME.npz)"
+    )
+    r.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE"
+    )
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     sub.add_parser("scenes", help="list the shipped scenes")
@@ -68,7 +72,9 @@ def _print_summary(summary: dict, as_json: bool) -> None:
         return
     for key, value in summary.items():
         if key == "work":
-            value = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
+            value = ", ".join(
+                f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items()
+            )
         print(f"{key:>28}: {value}")
 
 

@@ -154,11 +154,22 @@ class RunResult:
             "message": self.message,
             "c_is": "local concentration c/c*",
             "work": self.work,
-            "versions": {"active-tube": ours, "numpy": np.__version__, "python": platform.python_version()},
+            "versions": {
+                "active-tube": ours,
+                "numpy": np.__version__,
+                "python": platform.python_version(),
+            },
         }
         path = Path(path)
         np.savez_compressed(
-            path, t=self.t, z=self.z, L=self.L, eps=self.eps, c=self.c, Q=self.Q, meta=json.dumps(meta)
+            path,
+            t=self.t,
+            z=self.z,
+            L=self.L,
+            eps=self.eps,
+            c=self.c,
+            Q=self.Q,
+            meta=json.dumps(meta),
         )
         return path
 
@@ -214,7 +225,9 @@ def run(scene, *, progress: bool = False) -> RunResult:
     nu, tube = scene.numerics, scene.tube
     L0 = tube.length_m
     growth = scene.growth
-    t_save = np.arange(0.0, scene.run.t_end_s + 0.5 * scene.run.save_every_s, scene.run.save_every_s)
+    t_save = np.arange(
+        0.0, scene.run.t_end_s + 0.5 * scene.run.save_every_s, scene.run.save_every_s
+    )
     t_save[-1] = min(t_save[-1], scene.run.t_end_s)
 
     def length(t):
@@ -266,9 +279,17 @@ def run(scene, *, progress: bool = False) -> RunResult:
         if len(seg_t) < 2:
             continue
         res = integrate(
-            rhs, y, seg_t, length=length, method=nu.stepper, rtol=nu.rtol, atol=nu.atol,
-            dt=nu.dt_s, dt0=min(scene.run.save_every_s, (scene.period_s or 100.0) / 50),
-            check=_check(grid, length), progress=report,
+            rhs,
+            y,
+            seg_t,
+            length=length,
+            method=nu.stepper,
+            rtol=nu.rtol,
+            atol=nu.atol,
+            dt=nu.dt_s,
+            dt0=min(scene.run.save_every_s, (scene.period_s or 100.0) / 50),
+            check=_check(grid, length),
+            progress=report,
         )
         work["steps"] += int(res.stats.steps[0])
         work["rejected"] += int(res.stats.rejected[0])
@@ -293,15 +314,27 @@ def run(scene, *, progress: bool = False) -> RunResult:
 
     # Everything on the final grid; fluxes from the saved states.
     N = grid.size
-    stack = np.stack([_interpolate(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames])
+    stack = np.stack(
+        [_interpolate(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames]
+    )
     t = np.asarray(times)
     Ls = length(t)
-    Q = np.stack([_node_flux(rhs, grid, ti, yi, Li) for ti, yi, Li in zip(t, stack, Ls[:, 0], strict=True)])
+    Q = np.stack(
+        [_node_flux(rhs, grid, ti, yi, Li) for ti, yi, Li in zip(t, stack, Ls[:, 0], strict=True)]
+    )
     Q *= math.pi * scene.parameters.a**2
     eps, g = fields(stack)
     result = RunResult(
-        scene=scene, t=t, z=grid.nodes(Ls[-1:])[0], L=Ls[:, 0], eps=eps, c=g / (1 + eps) ** 2,
-        Q=Q, status=status, message=message, work=work,
+        scene=scene,
+        t=t,
+        z=grid.nodes(Ls[-1:])[0],
+        L=Ls[:, 0],
+        eps=eps,
+        c=g / (1 + eps) ** 2,
+        Q=Q,
+        status=status,
+        message=message,
+        work=work,
     )
     if status != "ok":
         raise RunFailed(message, result)
@@ -321,4 +354,3 @@ def _node_flux(rhs, grid, t, y, L):
     out[0] = q_left[0] if q_left is not None else (0.0 if not grid.fixed_left else q[0])
     out[-1] = q[-1] if grid.fixed_right else 0.0
     return out
-

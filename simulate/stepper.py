@@ -7,7 +7,8 @@ error-per-unit-step norm
 
 .. math::
 
-    \mathrm{err}=\Big\|\frac{y_{n+1}-\hat y_{n+1}}{\mathrm{atol}+\mathrm{rtol}\max(|y_n|,|y_{n+1}|)}\Big\|_\mathrm{RMS},
+    \mathrm{err}=\Big\|\frac{y_{n+1}-\hat y_{n+1}}
+        {\mathrm{atol}+\mathrm{rtol}\max(|y_n|,|y_{n+1}|)}\Big\|_\mathrm{RMS},
 
 and the step adapted by a PI controller (Gustafsson; Hairer & Wanner, *Solving
 ODEs II*, IV.2).  Members that reach their final time or fail leave the batch
@@ -30,8 +31,8 @@ Tableaux (coefficients as data, with their source):
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -67,7 +68,13 @@ TABLEAUX: dict[str, Tableau] = {
         ),
         b=(35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0),
         b_hat=(
-            5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40,
+            5179 / 57600,
+            0.0,
+            7571 / 16695,
+            393 / 640,
+            -92097 / 339200,
+            187 / 2100,
+            1 / 40,
         ),
         fsal=True,
     ),
@@ -199,7 +206,9 @@ def integrate(
         finite = np.all(np.isfinite(y_new), axis=(1, 2))
         if dt is None:
             err_vec = ha[:, None, None] * sum(e[j] * ks[j] for j in range(len(ks)) if e[j] != 0.0)
-            scale = atol + rtol * np.maximum(np.abs(ya), np.abs(np.where(np.isfinite(y_new), y_new, 0)))
+            scale = atol + rtol * np.maximum(
+                np.abs(ya), np.abs(np.where(np.isfinite(y_new), y_new, 0))
+            )
             err = np.sqrt(np.mean((err_vec / scale) ** 2, axis=(1, 2)))
             err = np.where(finite, err, np.inf)
             accept = err <= 1.0
@@ -226,9 +235,10 @@ def integrate(
         failed: dict[int, str] = {}
         for idx in rej:
             if dt is not None:
+                step = ha[np.searchsorted(active, idx)]
                 failed[idx] = (
-                    f"the fixed step dt = {ha[np.searchsorted(active, idx)]:.3g} s left the physical "
-                    f"states (radius through zero or overflow) at t = {t[idx]:.6g} s; use a smaller dt_s"
+                    f"the fixed step dt = {step:.3g} s left the physical states (radius through "
+                    f"zero or overflow) at t = {t[idx]:.6g} s; use a smaller dt_s"
                 )
             elif h[idx] < dt_min * max(1.0, abs(t[idx])):
                 failed[idx] = f"step size collapsed to {h[idx]:.3g} s at t = {t[idx]:.6g} s"

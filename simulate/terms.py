@@ -33,8 +33,8 @@ enabled ones, so a switched-off effect costs nothing.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -87,9 +87,11 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
 
     # Contractile stress: sigma0 * activation * (1 - eps/eps_sigma).
     if coupling == "local":
+
         def activation(eps, g):
             return g / (1 + eps) ** 2
     elif coupling == "integrated":
+
         def activation(eps, g):
             return g
     else:
@@ -118,9 +120,11 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
         return (2 / p.eta) * (1 + eps)
 
     if "stretch_release" in effects:
+
         def reaction(eps, g):
             return r * ((1 + eps) * (1 + eps / p.eps_c) - g / (1 + eps))
     else:
+
         def reaction(eps, g):
             return r * ((1 + eps) - g / (1 + eps))
 
@@ -128,12 +132,15 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
     taylor = "taylor_dispersion" in effects
     dispersivity: Callable[[Array], Array] | None
     if diffusion and taylor:
+
         def dispersivity(v2):
             return p.D + p.a**2 * v2 / (48 * p.D)
     elif taylor:
+
         def dispersivity(v2):
             return p.a**2 * v2 / (48 * p.D)
     elif diffusion:
+
         def dispersivity(v2):
             return np.full_like(v2, p.D)
     else:

@@ -29,7 +29,7 @@ instability criterion is :math:`\operatorname{tr}M(x^*)>0`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import sympy as sp
 
@@ -52,7 +52,7 @@ class PrintedForms:
     lambda_lin_approx: sp.Expr
 
 
-@lru_cache(maxsize=None)
+@cache
 def printed() -> PrintedForms:
     """The paper's printed closed forms (Eqs. instability condition, most
     unstable wave number, oscillation condition, and the approximation)."""
@@ -84,7 +84,7 @@ class DerivedForms:
     trace_max: sp.Expr | None
 
 
-@lru_cache(maxsize=None)
+@cache
 def derive(model: Model) -> DerivedForms:
     """Derive λ_lin, the growth rate, ω and the trace maximum for ``model``."""
     lin = linearise(model)
@@ -111,4 +111,3 @@ def derive(model: Model) -> DerivedForms:
         omega=sp.sqrt(det_star - tr_star**2 / 4),
         trace_max=tr_star,
     )
-

@@ -15,11 +15,11 @@ Everything here is derived by sympy from the model; nothing is typed in.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import sympy as sp
 
-from .model import SYMBOLS, Model, _eps, _g, t, z
+from .model import SYMBOLS, Model
 
 __all__ = ["LinearSystem", "linearise", "k", "s", "x"]
 
@@ -27,7 +27,6 @@ k = sp.Symbol("k", positive=True)
 #: The squared wavenumber, the natural variable of the dispersion relation.
 x = sp.Symbol("x", positive=True)
 s = sp.Symbol("s")
-_delta = sp.Symbol("delta")
 _e_hat, _g_hat = sp.symbols("ehat ghat")
 
 
@@ -44,7 +43,8 @@ class LinearSystem:
     trace, det
         :math:`\\operatorname{tr}M` and :math:`\\det M` as functions of ``k``.
     eigenvalues
-        The two roots :math:`s_\\pm(k)=\\tfrac12\\operatorname{tr}M\\pm\\sqrt{\\tfrac14(\\operatorname{tr}M)^2-\\det M}`.
+        The two roots :math:`s_\\pm(k)=\\tfrac12\\operatorname{tr}M
+        \\pm\\sqrt{\\tfrac14(\\operatorname{tr}M)^2-\\det M}`.
     uniform_residual
         The residuals at the uniform state; zero if it is a steady state.
     """
@@ -63,27 +63,49 @@ class LinearSystem:
         return sp.simplify(expr.subs(k, sp.sqrt(x)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def linearise(model: Model) -> LinearSystem:
-    """Derive the :class:`LinearSystem` of ``model`` (cached per model)."""
-    mode = sp.exp(sp.I * k * z + s * t)
-    subs = {_eps: _delta * _e_hat * mode, _g: 1 + _delta * _g_hat * mode}
+    r"""Derive the :class:`LinearSystem` of ``model`` (cached per model).
+
+    The residuals in jet form are differentiated with respect to each jet
+    variable at the uniform state; a Fourier mode turns the j-th z-derivative
+    into a factor :math:`(ik)^j` and the time derivative into :math:`s`.  This
+    is the substitution :math:`\epsilon=\delta\hat\epsilon e^{ikz+st}` to first
+    order in :math:`\delta`, without differentiating the exponentials.
+    """
+    J = model.jet_symbols
+    uniform_state = {sym: 0 for sym in J.values()}
+    uniform_state[J["g0"]] = 1
+    # the perturbation each jet variable carries, per unit amplitude of (ehat, ghat)
+    carried = {}
+    for j in range(6):
+        carried[f"e{j}"] = (sp.I * k) ** j * _e_hat
+    for j in range(4):
+        carried[f"g{j}"] = (sp.I * k) ** j * _g_hat
+    for j in range(3):
+        carried[f"w{j}"] = s * (sp.I * k) ** j * _e_hat
+    carried["gt"] = s * _g_hat
     rows = []
     uniform = []
-    for res in model.residuals:
-        expr = res.subs(subs).doit()
-        uniform.append(sp.simplify(expr.subs(_delta, 0)))
-        first = sp.diff(expr, _delta).subs(_delta, 0)
-        first = sp.expand(sp.simplify(first / mode))
+    for res in model.jet_residuals:
+        uniform.append(sp.simplify(res.xreplace(uniform_state)))
+        first = sum(
+            sp.diff(res, J[name]).xreplace(uniform_state) * carried[name]
+            for name in J
+            if res.has(J[name])
+        )
+        first = sp.expand(first)
         rows.append([first.coeff(_e_hat), first.coeff(_g_hat)])
     L = sp.Matrix(rows)  # L(s) = A - s B, linear in s
-    A = L.subs(s, 0).applyfunc(sp.simplify)
-    B = (-L.diff(s)).applyfunc(sp.simplify)
-    if (L - (A - s * B)).applyfunc(sp.simplify) != sp.zeros(2, 2):  # pragma: no cover
+    A = L.subs(s, 0).applyfunc(sp.cancel)
+    B = (-L.diff(s)).applyfunc(sp.cancel)
+    if (L - (A - s * B)).applyfunc(sp.cancel) != sp.zeros(2, 2):  # pragma: no cover
         raise RuntimeError("the linearised model is not linear in s")
-    M = (B.inv() * A).applyfunc(sp.simplify)
-    tr = sp.simplify(M.trace())
-    det = sp.simplify(M.det())
+    # Every entry is a rational function of k and the parameters: cancel() is
+    # a complete simplification for those, and an order of magnitude faster.
+    M = (B.inv() * A).applyfunc(sp.cancel)
+    tr = sp.factor(sp.cancel(M.trace()))
+    det = sp.factor(sp.cancel(M.det()))
     disc = sp.sqrt(tr**2 / 4 - det)
     return LinearSystem(
         model=model,

@@ -38,9 +38,9 @@ same residuals in numpy and ``tests`` check both agree.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Iterable
 
 import sympy as sp
 

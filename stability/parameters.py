@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 __all__ = ["Parameters", "PARAMETER_NAMES", "ParameterError", "parse_assignments"]
 
@@ -57,7 +57,9 @@ class Parameters:
             if not math.isfinite(value):
                 raise ParameterError(f"parameter {f.name!r} must be finite, got {value!r}")
             # kappa = 0 switches the cubic term off and is allowed; all else must be > 0.
-            if value < 0 or (value == 0 and f.name != "kappa"):
+            if f.name == "kappa" and value < 0:
+                raise ParameterError(f"parameter 'kappa' must be >= 0, got {value!r}")
+            if f.name != "kappa" and value <= 0:
                 raise ParameterError(f"parameter {f.name!r} must be positive, got {value!r}")
             object.__setattr__(self, f.name, float(value))
 
@@ -107,5 +109,7 @@ def parse_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
         try:
             out[name] = float(text)
         except ValueError:
-            raise ParameterError(f"parameter {name!r} must be a number, got {text.strip()!r}") from None
+            raise ParameterError(
+                f"parameter {name!r} must be a number, got {text.strip()!r}"
+            ) from None
     return out

@@ -15,11 +15,10 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import asdict, dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
-from scipy.optimize import minimize_scalar
 
 from .cache import cached_expressions
 from .closed_forms import derive, printed
@@ -30,6 +29,8 @@ from .parameters import Parameters
 __all__ = ["Spectrum", "analyse", "eigenvalues", "model_functions"]
 
 _GRID = np.logspace(-4, 4, 4001)  # k a*
+#: The paper's model with the local coupling (frozen, so safe as a default).
+DEFAULT_MODEL = Model()
 
 
 @dataclass(frozen=True)
@@ -45,27 +46,36 @@ class _Functions:
     lambda_lin_approx: object
 
 
-@lru_cache(maxsize=None)
+def derived_expressions(model: Model) -> dict[str, sp.Expr | None]:
+    """The expressions :func:`model_functions` lambdifies, derived afresh."""
+    lin = linearise(model)
+    tr = lin.trace.subs(k, sp.sqrt(x))
+    det = lin.det.subs(k, sp.sqrt(x))
+    if sp.limit(tr, x, sp.oo) != -sp.oo:  # pragma: no cover - guard on the model
+        raise RuntimeError("trace does not diverge to -oo; the k->oo limit needs another branch")
+    forms = derive(model)
+    return {
+        "trace": tr,
+        "det": det,
+        "limit": sp.limit(det / tr, x, sp.oo),
+        "lambda_lin": forms.lambda_lin,
+        "omega": forms.omega,
+    }
+
+
+def cache_key(model: Model) -> str:
+    """File-name key of ``model`` in the derivation cache."""
+    return (
+        model.coupling
+        + "-"
+        + hashlib.sha256(" ".join(sorted(model.effects)).encode()).hexdigest()[:8]
+    )
+
+
+@cache
 def model_functions(model: Model) -> _Functions:
     """Lambdified trace, determinant, limits and closed forms for ``model``."""
-
-    def build() -> dict[str, sp.Expr | None]:
-        lin = linearise(model)
-        tr = lin.trace.subs(k, sp.sqrt(x))
-        det = lin.det.subs(k, sp.sqrt(x))
-        if sp.limit(tr, x, sp.oo) != -sp.oo:  # pragma: no cover - guard on the model
-            raise RuntimeError("trace does not diverge to -oo; the k->oo limit needs another branch")
-        forms = derive(model)
-        return {
-            "trace": tr,
-            "det": det,
-            "limit": sp.limit(det / tr, x, sp.oo),
-            "lambda_lin": forms.lambda_lin,
-            "omega": forms.omega,
-        }
-
-    key = model.coupling + "-" + hashlib.sha256(" ".join(sorted(model.effects)).encode()).hexdigest()[:8]
-    ex = cached_expressions(key, build)
+    ex = cached_expressions(cache_key(model), lambda: derived_expressions(model))
     args = [x, *SYMBOLS.values()]
     lam = lambda e: None if e is None else sp.lambdify(args, e, "numpy")  # noqa: E731
     p = printed()
@@ -86,7 +96,7 @@ def _values(params: Parameters) -> list[float]:
     return [getattr(params, name) for name in SYMBOLS]
 
 
-def eigenvalues(params: Parameters, kk, model: Model = Model()) -> np.ndarray:
+def eigenvalues(params: Parameters, kk, model: Model = DEFAULT_MODEL) -> np.ndarray:
     """The two eigenvalues :math:`s_\\pm(k)` (shape ``(2, *k.shape)``, complex)."""
     f = model_functions(model)
     xx = np.asarray(kk, dtype=float) ** 2
@@ -155,8 +165,10 @@ def _bisect(pred, lo: float, hi: float, iters: int = 80) -> float:
     return math.sqrt(lo * hi)
 
 
-def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
+def analyse(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum:
     """Analyse the dispersion relation of ``model`` at ``params``."""
+    from scipy.optimize import minimize_scalar  # deferred: 0.3 s of import for the CLI
+
     f = model_functions(model)
     v = _values(params)
     a = params.a
@@ -237,7 +249,9 @@ def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
         if not unstable:
             reason = "the uniform state is linearly stable: Re s(k) <= 0 for every k"
         else:
-            reason = "no oscillatory mode grows: the instability is stationary (real eigenvalues only)"
+            reason = (
+                "no oscillatory mode grows: the instability is stationary (real eigenvalues only)"
+            )
     if lam_lin is None and reason is None:
         reason = "the closed form for lambda_lin does not exist at these parameters"
     return Spectrum(
@@ -262,4 +276,3 @@ def analyse(params: Parameters, model: Model = Model()) -> Spectrum:
         oscillatory=oscillatory,
         reason=reason,
     )
-

@@ -1,5 +1,7 @@
-"""Shared test set-up: a headless matplotlib, a private derivation cache, and
-numpy floating-point errors turned into exceptions so that a NaN is a failure."""
+"""Shared test set-up: a headless matplotlib, figures closed after each test,
+a seeded generator, and numpy floating-point errors turned into exceptions so
+that a NaN is a failure.  (.ci/run points ACTIVE_TUBE_CACHE at an empty folder,
+so CI derives or reads the shipped expressions, never a developer's cache.)"""
 
 from __future__ import annotations
 

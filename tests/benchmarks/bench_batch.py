@@ -29,7 +29,10 @@ def one(scene, M: int) -> tuple[float, int]:
     grid, rhs = build_solver(scene)
     L = scene.tube.length_m
     y0 = np.concatenate(
-        [initial_state(dataclasses.replace(scene.initial, seed=s), "periodic", grid, L) for s in range(M)]
+        [
+            initial_state(dataclasses.replace(scene.initial, seed=s), "periodic", grid, L)
+            for s in range(M)
+        ]
     )
     ts = np.arange(0.0, scene.run.t_end_s + 1e-9, scene.run.save_every_s)
     start = time.perf_counter()
@@ -44,8 +47,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--sizes", default="1,8,32")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
-    print(f"# {time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"# {time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    )
     print(f"{'solver':<10} {'M':>4} {'median s':>9} {'per run s':>10} {'speed-up':>9} {'nfev':>6}")
     for method in ("spectral", "fd"):
         scene = load_scene("fig3", [f"run.periods={args.periods}", f'numerics.method="{method}"'])
@@ -55,7 +60,9 @@ def main(argv: list[str] | None = None) -> None:
             wall = statistics.median(r[0] for r in runs)
             per = wall / M
             base = base or per
-            print(f"{method:<10} {M:>4} {wall:>9.2f} {per:>10.3f} {base / per:>9.1f} {runs[0][1]:>6}")
+            print(
+                f"{method:<10} {M:>4} {wall:>9.2f} {per:>10.3f} {base / per:>9.1f} {runs[0][1]:>6}"
+            )
 
 
 if __name__ == "__main__":

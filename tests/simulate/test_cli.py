@@ -40,8 +40,18 @@ def test_failed_run_says_why_writes_partial_result_and_exits_1(tmp_path):
     # Fixed steps far beyond the explicit stability limit: the state blows up.
     out = tmp_path / "blow.npz"
     r = simulate(
-        "run", "fig3", "--quiet", "--set", "numerics.dt_s=100.0", "--set", "run.save_every_s=500.0",
-        "--set", "run.periods=30", "-o", str(out), cwd=tmp_path,
+        "run",
+        "fig3",
+        "--quiet",
+        "--set",
+        "numerics.dt_s=100.0",
+        "--set",
+        "run.save_every_s=500.0",
+        "--set",
+        "run.periods=30",
+        "-o",
+        str(out),
+        cwd=tmp_path,
     )
     assert r.returncode == 1
     assert "Traceback" not in r.stderr and "run failed" in r.stderr

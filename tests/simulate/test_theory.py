@@ -53,6 +53,7 @@ CASES = [(1, 1.0), (2, 2.0), (1, 3.0), (1, 0.05)]
 def test_mode_grows_and_oscillates_as_the_dispersion_relation(kind, tol, mode, Lf):
     L = Lf * LAM
     grid = SpectralGrid(32, rtol=1e-13) if kind == "spectral" else FDGrid(48, "periodic")
+
     def by_imag(s):  # the pair differs in Im s; their real parts may tie
         return s[np.argsort(s.imag + 1e-3 * s.real)]
 
@@ -89,15 +90,23 @@ def test_stepper_orders():
 def test_spectral_converges_exponentially_and_fd_at_second_order():
     # A nonlinear (eps ~ 5 %) smooth state, 0.3 periods: error against n = 128.
     L = LAM
+
     def final(grid):
         rhs = RightHandSide(assemble(P), grid)
         z = grid.nodes(np.array([L]))
         x = 2 * np.pi * z / L
         eps = 0.05 * np.cos(x) + 0.02 * np.sin(2 * x)
         y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
-        y = integrate(rhs, y0, np.array([0, 0.3 * T]), length=lambda t: np.full((len(t), 1), L),
-                      rtol=1e-11, atol=1e-14).y[0, -1]
+        y = integrate(
+            rhs,
+            y0,
+            np.array([0, 0.3 * T]),
+            length=lambda t: np.full((len(t), 1), L),
+            rtol=1e-11,
+            atol=1e-14,
+        ).y[0, -1]
         return np.fft.rfft(y[0])[:8] / grid.size
+
     ref = final(SpectralGrid(128, rtol=1e-14))
     spec = [np.abs(final(SpectralGrid(n, rtol=1e-14)) - ref).max() for n in (16, 24, 32)]
     # exponential: log error falls linearly in n, much faster than any low power
