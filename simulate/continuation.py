@@ -1,0 +1,393 @@
+r"""The one-wave branch continued in tube length, its stability and its end.
+
+Three stages, each on the travelling-wave solver of :mod:`simulate.travelling`:
+
+1. **Natural-parameter continuation in** :math:`L` with step control: a secant
+   predictor in :math:`(Y(z/L), c/L)` from the last two points, Newton as
+   corrector, the step multiplied by 1.5 after an easy correction (at most
+   three iterations) and halved after a failure (no convergence, or collapse
+   onto the uniform state).  The grid has a fixed number of points per
+   :math:`\lambda_{lin}` (``n`` even), so it is refined as :math:`L` grows;
+   each point's kept modes are the solver's (``grid.mask(L)``).
+2. **The branch end.**  When the step has collapsed or the amplitude has
+   fallen below a tenth of its largest value, the branch is followed in the
+   amplitude :math:`\alpha` of mode 1 of :math:`A` instead, with :math:`L` an
+   unknown, for :math:`\alpha` decreasing geometrically; this passes folds in
+   :math:`L`.  Near the Hopf point where the wave joins the uniform state,
+   :math:`L(\alpha)=L_{end}+b\alpha^2+O(\alpha^4)`: a fit in :math:`\alpha^2`
+   gives :math:`L_{end}`, to compare with the linear neutral point of mode 1.
+3. **Loss of stability.**  The first sign change of the leading growth rate
+   (neutral modes removed) between two branch points is bisected at fixed
+   ``n`` down to ``bisect_tol`` :math:`\lambda_{lin}`.
+
+The critical eigenvector's Fourier content gives the critical mode numbers;
+a component :math:`e^{ik_mz}` of an eigenvector with eigenvalue :math:`s` in
+the moving frame has the lab-frame time dependence
+:math:`e^{(s-ik_mc)t}`, so its lab frequency is :math:`\operatorname{Im}s-k_mc`
+and its phase velocity :math:`c-\operatorname{Im}s/k_m`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .jacobian import Discretisation, discretise
+from .travelling import (
+    NewtonFailed,
+    Stability,
+    Wave,
+    discretise_like,
+    mode_content,
+    newton,
+    shift,
+    stability,
+    transfer,
+)
+
+__all__ = [
+    "Options",
+    "Point",
+    "Branch",
+    "continue_branch",
+    "grid_size",
+    "discretisation",
+    "critical",
+]
+
+
+@dataclass(frozen=True)
+class Options:
+    """Continuation settings; lengths in units of λ_lin."""
+
+    points_per_lambda: int = 64
+    step: float = 0.1
+    step_min: float = 2e-3
+    step_max: float = 0.25
+    bisect_tol: float = 1e-4
+    alpha_ratio: float = 0.7
+    alpha_stop: float = 0.02  # of the amplitude where the end stage starts
+    tol: float = 1e-11
+
+
+@dataclass(frozen=True)
+class Point:
+    """One solution on the branch with its leading moving-frame eigenvalues."""
+
+    wave: Wave
+    stab: Stability
+    stage: str  # "length", "amplitude" or "bisection"
+
+    @property
+    def L(self) -> float:
+        return self.wave.L
+
+    @property
+    def growth(self) -> float:
+        """Leading growth rate of long-wave perturbations [1/s]."""
+        return float(self.stab.leading_long.real)
+
+    @property
+    def growth_all(self) -> float:
+        """Leading growth rate over every kept mode [1/s]."""
+        return float(self.stab.leading.real)
+
+    @property
+    def alpha(self) -> float:
+        """The amplitude of mode 1 of ``A`` (|Â_1| as a cosine amplitude)."""
+        a = self.wave.coeffs[0, 1:3] * math.sqrt(2 / self.wave.disc.n)
+        return float(np.hypot(*a))
+
+    def as_dict(self, lam: float) -> dict:
+        w = self.wave
+        return {
+            "length_over_lambda_lin": w.L / lam,
+            "n": w.disc.n,
+            "stage": self.stage,
+            "speed_m_per_s": w.c,
+            "period_s": w.period_s,
+            "amplitude": w.amplitude,
+            "net_flow_m3_per_s": w.net_flow_m3_per_s,
+            "leading_growth_rate_per_s": self.growth,
+            "leading_growth_rate_all_modes_per_s": self.growth_all,
+            "leading_eigenvalues_per_s": [
+                [float(s.real), float(s.imag)]
+                for s in self.stab.eigenvalues[self.stab.long_wave][:4]
+            ],
+        }
+
+
+@dataclass
+class Branch:
+    """The branch as computed, its end and where it loses stability."""
+
+    points: list[Point]
+    lam: float
+    end_L: float | None = None
+    end_error: float | None = None
+    folds: list[float] = field(default_factory=list)
+    loss: Point | None = None
+    loss_bracket: tuple[float, float] | None = None
+    loss_all: Point | None = None
+    loss_all_bracket: tuple[float, float] | None = None
+    wall_s: dict = field(default_factory=dict)
+    note: str = ""
+
+
+def grid_size(L: float, lam: float, points_per_lambda: int) -> int:
+    """Even grid size with at least ``points_per_lambda`` points per λ_lin (and 32 in all)."""
+    return max(32, 2 * math.ceil(points_per_lambda * L / lam / 2))
+
+
+def discretisation(scene, L: float, n: int) -> Discretisation:
+    """The dense operators of the scene's spectral solver with ``n`` points at ``L``."""
+    from .run import build_solver
+
+    grid, rhs = build_solver(scene, n)
+    return discretise(rhs.terms, grid, L)
+
+
+def _predict(points: list[Point], disc: Discretisation) -> tuple[np.ndarray, float]:
+    """Secant predictor in ``L`` from the last two points, on ``disc``."""
+    p1 = points[-1]
+    a1, c1 = transfer(p1.wave.coeffs, p1.wave.disc, disc), p1.wave.c / p1.L
+    if len(points) < 2 or points[-2].L == p1.L:
+        return a1, c1 * disc.L
+    p0 = points[-2]
+    a0, c0 = transfer(p0.wave.coeffs, p0.wave.disc, disc), p0.wave.c / p0.L
+    t = (disc.L - p1.L) / (p1.L - p0.L)
+    return a1 + t * (a1 - a0), (c1 + t * (c1 - c0)) * disc.L
+
+
+def _solve(scene, points, L, n, opts) -> Wave:
+    disc = discretisation(scene, L, n)
+    a, c = _predict(points, disc)
+    w = newton(disc, a, c, tol=opts.tol, maxiter=8)
+    if w.amplitude < 0.3 * points[-1].wave.amplitude:
+        raise NewtonFailed("converged onto the uniform state", list(w.history))
+    return w
+
+
+def continue_branch(
+    scene, start: Wave, L_max: float, opts: Options = Options(), *, progress: bool = False
+) -> Branch:
+    """Follow the branch through ``start`` to ``L_max`` [m] or to its end, then
+    bisect its first loss of stability (see the module docstring)."""
+    lam = scene.lambda_lin_m
+    t0 = time.perf_counter()
+    first = newton(start.disc, start.coeffs, start.c, tol=opts.tol)
+    points = [Point(first, stability(first), "length")]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=round(L_max / lam - first.L / lam, 3),
+            unit="λ_lin",
+            desc="continuation",
+            leave=False,
+        )
+    step, L = opts.step * lam, first.L
+    top = first.amplitude
+    while L < L_max * (1 - 1e-12):
+        L_try = min(L + step, L_max)
+        try:
+            w = _solve(scene, points, L_try, grid_size(L_try, lam, opts.points_per_lambda), opts)
+        except NewtonFailed:
+            step /= 2
+            if step < opts.step_min * lam:
+                break
+            continue
+        points.append(Point(w, stability(w), "length"))
+        if bar is not None:
+            bar.update(round((L_try - L) / lam, 6))
+        L = L_try
+        top = max(top, w.amplitude)
+        if len(w.history) <= 4:
+            step = min(1.5 * step, opts.step_max * lam)
+        if w.amplitude < 0.1 * top:
+            break
+    branch = Branch(points, lam)
+    branch.wall_s["length"] = time.perf_counter() - t0
+    if L < L_max * (1 - 1e-12):
+        t1 = time.perf_counter()
+        _follow_to_end(scene, branch, opts)
+        branch.wall_s["end"] = time.perf_counter() - t1
+    else:
+        branch.note = f"the branch reaches L_max = {L_max / lam:.3g} lambda_lin"
+    if bar is not None:
+        bar.close()
+    t2 = time.perf_counter()
+    branch.loss, branch.loss_bracket = _bisect_loss(scene, branch, opts, "growth")
+    branch.wall_s["bisection"] = time.perf_counter() - t2
+    t3 = time.perf_counter()
+    branch.loss_all, branch.loss_all_bracket = _bisect_loss(scene, branch, opts, "growth_all")
+    branch.wall_s["bisection_all_modes"] = time.perf_counter() - t3
+    branch.wall_s["total"] = time.perf_counter() - t0
+    return branch
+
+
+def _pinned(wave: Wave) -> np.ndarray:
+    """The wave's coefficients moved so that mode 1 of ``A`` is a positive cosine."""
+    theta = math.atan2(wave.coeffs[0, 2], wave.coeffs[0, 1])
+    return shift(wave, -theta * wave.L / (2 * math.pi))
+
+
+def _follow_to_end(scene, branch: Branch, opts: Options) -> None:
+    """Stage 2: continuation in the mode-1 amplitude down to ``alpha_stop``."""
+    last = branch.points[-1]
+    disc = last.wave.disc
+    a, c = _pinned(last.wave), last.wave.c
+    alpha0 = last.alpha
+    alpha = alpha0 * opts.alpha_ratio
+    hist: list[tuple[float, np.ndarray, float, float]] = [(alpha0, a, c / last.L, last.L)]
+    while alpha > opts.alpha_stop * alpha0:
+        if len(hist) >= 2:  # secant in alpha
+            (al0, a0, c0, L0), (al1, a1, c1, L1) = hist[-2], hist[-1]
+            t = (alpha - al1) / (al1 - al0)
+            a, ct, L = a1 + t * (a1 - a0), c1 + t * (c1 - c0), L1 + t * (L1 - L0)
+        else:
+            a, ct, L = hist[-1][1], hist[-1][2], hist[-1][3]
+        try:
+            w = newton(discretise_like(disc, L), a, ct * L, amplitude=alpha, tol=opts.tol)
+        except NewtonFailed as exc:
+            branch.note = f"the amplitude continuation stopped at alpha = {alpha:.3g}: {exc}"
+            break
+        branch.points.append(Point(w, stability(w), "amplitude"))
+        hist.append((alpha, w.coeffs, w.c / w.L, w.L))
+        alpha *= opts.alpha_ratio
+    al = np.array([h[0] for h in hist])
+    Ls = np.array([h[3] for h in hist])
+    dL = np.diff(Ls)
+    branch.folds = [float(Ls[i + 1]) for i in range(len(dL) - 1) if dL[i] * dL[i + 1] < 0]
+    if len(hist) >= 4 and al[-1] < 0.2 * alpha0:
+        x = al[-4:] ** 2
+        quad = np.polyfit(x, Ls[-4:], 2)[-1]
+        lin = np.polyfit(x[-3:], Ls[-3:], 1)[-1]
+        branch.end_L, branch.end_error = float(quad), float(abs(quad - lin))
+
+
+def _bisect_loss(scene, branch: Branch, opts: Options, rate: str):
+    """Stage 3: bisect the first ``rate <= 0 < rate`` along the branch (``rate``
+    is ``"growth"``, long waves, or ``"growth_all"``); ``(point, bracket)``."""
+    pts = branch.points
+    lam = branch.lam
+    g = [getattr(p, rate) for p in pts]
+    idx = next((i for i in range(len(pts) - 1) if g[i] <= 0 < g[i + 1]), None)
+    if idx is None:
+        return None, None
+    lo, hi = pts[idx], pts[idx + 1]
+    n = lo.wave.disc.n
+    while hi.L - lo.L > opts.bisect_tol * lam:
+        L = 0.5 * (lo.L + hi.L)
+        w = _solve(scene, [lo, hi] if hi.L != lo.L else [lo], L, n, opts)
+        p = Point(w, stability(w), "bisection")
+        if getattr(p, rate) > 0:
+            hi = p
+        else:
+            lo = p
+    return hi, (lo.L, hi.L)
+
+
+def critical(point: Point, *, long_wave: bool = True, threshold: float = 0.1) -> dict:
+    """What goes unstable at ``point``: kind, mode numbers, lab-frame frequencies.
+
+    The leading long-wave eigenvalue (``long_wave``) or the leading one overall.
+    ``modes`` are the mode numbers (of ``L``) of the Fourier components that
+    carry at least ``threshold`` of the leading eigenvector's power, strongest
+    first; for each, the lab-frame angular frequency ``Im s - k c``, the phase
+    velocity ``c - Im s / k`` and whether it travels with or against the wave.
+    """
+    st = point.stab
+    i = int(np.flatnonzero(st.long_wave)[0]) if long_wave else 0
+    s, vec = complex(st.eigenvalues[i]), st.vector(i)
+    if s.imag < 0:  # the conjugate pair member with Im s >= 0 (same physics)
+        s, vec = s.conjugate(), vec.conjugate()
+    m, frac = mode_content(vec)
+    w = point.wave
+    comps = []
+    for mi, fi in zip(m, frac, strict=True):
+        if fi < threshold or mi == 0:
+            continue
+        k = 2 * math.pi * mi / w.L
+        omega = s.imag - k * w.c
+        v = w.c - s.imag / k
+        comps.append(
+            {
+                "mode": int(mi),
+                "power_fraction": float(fi),
+                "omega_lab_rad_per_s": float(omega),
+                "phase_velocity_m_per_s": float(v),
+                "direction": "with" if v * w.c > 0 else "against",
+            }
+        )
+    oscillatory = abs(s.imag) > 1e-6 * max(abs(s), 1e-300) and abs(s.imag) > 1e-9
+    return {
+        "eigenvalue_per_s": [float(s.real), float(s.imag)],
+        "kind": "oscillatory" if oscillatory else "real",
+        "modes": [abs(c["mode"]) for c in comps],
+        "omega_rad_per_s": abs(comps[0]["omega_lab_rad_per_s"]) if comps else None,
+        "components": comps,
+    }
+
+
+def linear_neutral_length(scene, *, mode: int = 1, upto: float = 100.0) -> float | None:
+    """The length [m] above ``λ_lin`` where mode ``mode`` of the uniform state turns
+    neutral, ``Re s(2π mode / L) = 0`` (:func:`stability.spectrum.eigenvalues`)."""
+    from scipy.optimize import brentq
+
+    from stability.spectrum import eigenvalues
+
+    lam = scene.lambda_lin_m
+
+    def growth(r):
+        k = np.array([2 * math.pi * mode / (r * lam)])
+        return float(eigenvalues(scene.parameters, k, scene.model)[:, 0].real.max())
+
+    r = np.geomspace(1.0, upto, 400)
+    g = np.array([growth(x) for x in r])
+    i = np.flatnonzero((g[:-1] > 0) & (g[1:] <= 0))
+    if not i.size:
+        return None
+    return brentq(growth, r[i[0]], r[i[0] + 1], xtol=1e-14, rtol=1e-14) * lam
+
+
+def report(branch: Branch, scene, opts: Options) -> dict:
+    """The JSON summary of a branch (see ``simulate travelling-wave --help``)."""
+    lam = branch.lam
+    neutral = linear_neutral_length(scene)
+
+    def ratio(x):
+        return None if x is None else x / lam
+
+    def loss(point, bracket, long_wave):
+        if point is None:
+            return None, None, None
+        crit = critical(point, long_wave=long_wave)
+        return 0.5 * (bracket[0] + bracket[1]) / lam, [b / lam for b in bracket], crit
+
+    L_lim, bracket, crit = loss(branch.loss, branch.loss_bracket, True)
+    L_all, bracket_all, crit_all = loss(branch.loss_all, branch.loss_all_bracket, False)
+    return {
+        "scene": scene.name,
+        "lambda_lin_m": lam,
+        "points_per_lambda_lin": opts.points_per_lambda,
+        "long_wavelength_m": branch.points[0].stab.long_wavelength_m,
+        "L_lim_over_lambda_lin": L_lim,
+        "L_lim_bracket_over_lambda_lin": bracket,
+        "critical": crit,
+        "L_lim_all_modes_over_lambda_lin": L_all,
+        "L_lim_all_modes_bracket_over_lambda_lin": bracket_all,
+        "critical_all_modes": crit_all,
+        "paper_L_lim_over_lambda_lin": 6.6,
+        "branch_end_over_lambda_lin": ratio(branch.end_L),
+        "branch_end_error_over_lambda_lin": ratio(branch.end_error),
+        "linear_neutral_point_mode_1_over_lambda_lin": ratio(neutral),
+        "folds_over_lambda_lin": [f / lam for f in branch.folds],
+        "wall_s": branch.wall_s,
+        "note": branch.note,
+        "branch": [p.as_dict(lam) for p in branch.points if p.stage != "bisection"],
+    }
