@@ -230,9 +230,12 @@ def _criteria_lines(sp_, params: Parameters, coupling: str) -> list[str]:
 
 
 def _band_line(sp_, params: Parameters) -> str:
-    band = sp_.stationary_band_m
-    if band is None:
+    if not sp_.stationary_bands_m:
         return "  none: no real eigenvalue is positive"
+    return "\n".join(_one_band(band, sp_, params) for band in sp_.stationary_bands_m)
+
+
+def _one_band(band, sp_, params: Parameters) -> str:
     lo, hi = band
     longest = 2 * math.pi * params.a / 1e-4  # the longest wavelength analyse() examines
     if hi >= 0.999 * longest:

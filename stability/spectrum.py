@@ -115,7 +115,11 @@ class Spectrum:
     (for example no λ_lin for a stable tube); ``reason`` then says why.
     ``lambda_lin_m`` is the closed form derived for this model,
     ``lambda_lin_paper_m`` the paper's printed one, ``lambda_max_m`` the exact
-    wavelength of the fastest-growing oscillatory mode.
+    wavelength of the fastest-growing oscillatory mode.  ``stationary_bands_m``
+    lists every wavelength interval with a positive real eigenvalue (0 as the
+    lower end: the band reaches k -> oo), ``stationary_band_m`` is the first of
+    them, and ``stationary_band_edge_k_per_m`` the lower k-edge of the band
+    that reaches k -> oo (what ``simulate``'s cut-off removes), or None.
     """
 
     coupling: str
@@ -134,6 +138,7 @@ class Spectrum:
     sup_growth_rate_per_s: float
     growth_rate_limit_per_s: float
     stationary_band_m: tuple[float, float] | None
+    stationary_bands_m: tuple[tuple[float, float], ...]
     stationary_band_edge_k_per_m: float | None
     unstable: bool
     oscillatory: bool
@@ -213,23 +218,26 @@ def analyse(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum:
         lambda_max = 2 * math.pi / kstar
     oscillatory = growth is not None and growth > 0
 
-    # Stationary bands: a real eigenvalue > 0.  Report the one reaching to k->oo
-    # (the short-wave band) or else the widest one, by its wavelengths.
+    # Stationary bands: every interval of k where a real eigenvalue is > 0,
+    # edges refined by bisection.  ``band`` (the JSON's stationary_band_m) is
+    # the first one in k, ``bands`` all of them, as wavelength intervals.
     rp = (~cplx) & (T / 2 + np.sqrt(np.abs(disc)) > 0)
-    band = edge = None
+    bands: list[tuple[float, float]] = []
+    edge = None
     if rp.any():
         idx = np.flatnonzero(rp)
-        first = idx[0]
-        k_lo = kk[0] if first == 0 else _bisect(real_positive, kk[first - 1], kk[first])
-        tail = idx[idx >= first]
-        breaks = np.flatnonzero(np.diff(tail) > 1)
-        last = tail[breaks[0]] if len(breaks) else tail[-1]
-        if last == len(kk) - 1 and limit > 0:
-            k_hi = math.inf
-        else:
-            k_hi = _bisect(real_positive, kk[last], kk[min(last + 1, len(kk) - 1)])
-        edge = k_lo
-        band = (0.0 if k_hi == math.inf else 2 * math.pi / k_hi, 2 * math.pi / k_lo)
+        runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+        for run in runs:
+            first, last = run[0], run[-1]
+            k_lo = kk[0] if first == 0 else _bisect(real_positive, kk[first - 1], kk[first])
+            if last == len(kk) - 1 and limit > 0:
+                k_hi = math.inf
+            else:
+                k_hi = _bisect(real_positive, kk[last], kk[min(last + 1, len(kk) - 1)])
+            bands.append((0.0 if k_hi == math.inf else 2 * math.pi / k_hi, 2 * math.pi / k_lo))
+        if bands[-1][0] == 0.0:  # a short-wave band reaching k -> oo
+            edge = 2 * math.pi / bands[-1][1]
+    band = bands[0] if bands else None
 
     sup = max(float(np.max(re_max)), limit)
     unstable = sup > 0
@@ -271,6 +279,7 @@ def analyse(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum:
         sup_growth_rate_per_s=sup,
         growth_rate_limit_per_s=limit,
         stationary_band_m=band,
+        stationary_bands_m=tuple(bands),
         stationary_band_edge_k_per_m=edge,
         unstable=unstable,
         oscillatory=oscillatory,
