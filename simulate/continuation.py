@@ -56,6 +56,8 @@ __all__ = [
     "grid_size",
     "discretisation",
     "critical",
+    "linear_neutral_length",
+    "report",
 ]
 
 
