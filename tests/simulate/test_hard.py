@@ -19,7 +19,7 @@ NaN fields silently.  The cases:
   deformation) and huge initial amplitudes, through ``simulate run``.
 
 Measured numbers (2-core machine) are in ``docs/numerics.md``; the whole module
-runs in about a minute.
+runs in about 35 s on an idle 2-core machine (under a minute when shared).
 """
 
 from __future__ import annotations
@@ -333,7 +333,7 @@ INITIAL_FINDING = (
     "open finding: simulate/initial.py builds A = (1 + eps)**2 without checking 1 + eps > 0, "
     "and then projects A (not eps) onto the kept modes; with noise = 0.4 and the cut-off "
     "the projected A is negative at some nodes (min -0.028), the initial frame has NaN "
-    "(7 points), every step is rejected ('step size collapsed to 3.24e-10 s at t = 0 s'), "
+    "(3 points), every step is rejected ('step size collapsed to 3.24e-10 s at t = 0 s'), "
     "RunResult.summary raises ValueError on the empty window and the CLI exits with a "
     "traceback, having written the NaN frame"
 )
