@@ -99,12 +99,16 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as exc:
         print(f"simulate: error: {exc}", file=sys.stderr)
         return 2
+    from .initial import InitialStateError
     from .run import RunFailed, run
 
     out = _output_path(scene, args.output)
     try:
         result = run(scene, progress=not args.quiet)
         code = 0
+    except InitialStateError as exc:
+        print(f"simulate: error: {Path(scene.source).name}: {exc}", file=sys.stderr)
+        return 2
     except RunFailed as exc:
         result = exc.result
         print(f"simulate: run failed: {exc}; wrote what it had computed to {out}", file=sys.stderr)

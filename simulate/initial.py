@@ -52,19 +52,47 @@ def radius_perturbation(initial, boundary: str, xi: np.ndarray) -> np.ndarray:
     return eps * (initial.amplitude / np.sqrt(variance))
 
 
+class InitialStateError(ValueError):
+    """The requested perturbation is not a tube (the radius goes through zero)."""
+
+
 def initial_state(initial, boundary: str, grid, L: float) -> np.ndarray:
-    """State ``(1, 2, N)`` on ``grid`` for a tube of length ``L``."""
+    """State ``(1, 2, N)`` on ``grid`` for a tube of length ``L``.
+
+    Raises
+    ------
+    InitialStateError
+        If the perturbation, or its projection onto the kept modes, puts the
+        radius through zero somewhere (rather than folding it to ``|1 + eps|``).
+    """
     xi = grid.nodes(np.array([L]))[0] / L
     eps = radius_perturbation(initial, boundary, xi)
+    what = (
+        f"[initial] {'noise' if initial.kind == 'noise' else 'amplitude'} = {initial.amplitude:g}"
+    )
+    if np.min(1 + eps) <= 0:
+        j = int(np.argmin(eps))
+        raise InitialStateError(
+            f"{what} puts the radius through zero at z = {xi[j] * L:.4g} m "
+            f"(1 + eps = {1 + eps[j]:.3g}); use a smaller amplitude"
+        )
     A = (1 + eps) ** 2
-    y = np.stack([A, A])[None]
-    return _project(grid, y, L)
+    y = _project(grid, np.stack([A, A])[None], L)
+    if np.min(y[:, 0]) <= 0:
+        j = int(np.argmin(y[0, 0]))
+        raise InitialStateError(
+            f"{what}: its projection onto the kept modes puts the radius through zero at "
+            f"z = {xi[j] * L:.4g} m; use a smaller amplitude"
+        )
+    return y
 
 
 def _project(grid, y: np.ndarray, L: float) -> np.ndarray:
     """Remove from the initial state the modes the dynamics cannot hold (the
-    cut-off band), keeping the fixed ends at equilibrium."""
-    out = grid.project(y, np.array([L]))
+    cut-off band).  The deviation from equilibrium is projected, not the state:
+    it vanishes at held ends, so its odd extension is continuous there and the
+    truncated series does not ring."""
+    out = 1.0 + grid.project(y - 1.0, np.array([L]))
     if getattr(grid, "fixed_left", False):
         out[..., 0] = 1.0
     if getattr(grid, "fixed_right", False):

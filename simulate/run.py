@@ -104,6 +104,14 @@ class RunResult:
         """The observables of :mod:`simulate.analysis` over the last ten periods."""
         sc = self.scene
         n_ok = int(np.sum(np.all(np.isfinite(self.eps), axis=1)))
+        if n_ok < 2:  # nothing to analyse: the run failed at its start
+            return {
+                "status": self.status,
+                "message": self.message,
+                "seed": sc.initial.seed,
+                "t_end_s": float(self.t[0]) if n_ok else None,
+                "work": self.work,
+            }
         period = sc.period_s or (self.t[-1] - self.t[0]) / 10
         dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
         w = max(2, min(n_ok, int(round(10 * period / dt)) + 1))
@@ -174,15 +182,21 @@ class RunResult:
         return path
 
 
+#: A radius below this fraction of a* counts as zero: the error control would
+#: otherwise shrink the step towards the singularity until it gives up.
+RADIUS_FLOOR = 1e-3
+
+
 def _check(grid, L_of_t):
     def check(t, y):
         out = []
         for i in range(y.shape[0]):
             A = y[i, 0]
-            bad = np.flatnonzero(~(A > 0))
+            bad = np.flatnonzero(~(A > RADIUS_FLOOR**2))
             if bad.size:
                 z = float(grid.nodes(L_of_t(t[i : i + 1]))[0, bad[0]])
-                out.append(f"radius reached zero at z = {z:.4g} m, t = {t[i]:.6g} s")
+                where = f"at z = {z:.4g} m, t = {t[i]:.6g} s"
+                out.append(f"radius reached zero (a < {RADIUS_FLOOR:g} a*) {where}")
             else:
                 out.append(None)
         return out

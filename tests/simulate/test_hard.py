@@ -122,23 +122,12 @@ def test_sealed_tube_under_cutoff_converges_on_a_grid_that_holds_the_band():
     assert abs(fine["volume_drift"]) < 1e-12
 
 
-HELD_END_FINDING = (
-    "open finding: simulate/initial.py _project applies the cut-off projection to the state "
-    "(A, g) itself; FDGrid._extend extends it oddly about a held end, where A = g = 1, so "
-    "the extension jumps from +1 to -1 there and the truncated series rings (Gibbs); the end "
-    "node is then reset to 1.  Closed ends, noise 0.01 (max|eps| 0.033): the initial "
-    "max|eps| is 0.10 / 0.08 / 0.31 at n = 256 / 512 / 1024, next to the ends, and since the "
-    "tendencies are band-limited that grid-scale spike never leaves (max|eps| of the "
-    "saturated state 0.065 / 0.10 / 0.28 instead of 0.059).  Fix: project y - 1"
-)
-
-
 @pytest.mark.parametrize(
     "boundary",
     [
         "sealed",
-        pytest.param("closed", marks=pytest.mark.xfail(strict=True, reason=HELD_END_FINDING)),
-        pytest.param("flow", marks=pytest.mark.xfail(strict=True, reason=HELD_END_FINDING)),
+        "closed",
+        "flow",
     ],
 )
 def test_initial_state_under_cutoff_is_the_requested_field(boundary):
@@ -313,33 +302,12 @@ def test_radius_to_zero_stops_with_status_1_and_writes_finite_fields(collapse):
     assert summary["status"] == "failed"
 
 
-RADIUS_FINDING = (
-    "open finding: when the radius goes to zero (here a/a* = 6e-5 at z = 8.89 mm, "
-    "t = 989.769 s) the error control shrinks the step until it gives up and the message "
-    "says only 'step size collapsed to 5.68e-07 s at t = 989.769 s'; the radius check in "
-    "simulate/run.py (_check) fires only for an accepted state with A <= 0, which the "
-    "stepper never accepts"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=RADIUS_FINDING)
 def test_radius_to_zero_message_names_the_cause(collapse):
     p, _ = collapse
     message = json.loads(p.stdout)["message"]
     assert "radius" in message and "z =" in message and "t =" in message, message
 
 
-INITIAL_FINDING = (
-    "open finding: simulate/initial.py builds A = (1 + eps)**2 without checking 1 + eps > 0, "
-    "and then projects A (not eps) onto the kept modes; with noise = 0.4 and the cut-off "
-    "the projected A is negative at some nodes (min -0.028), the initial frame has NaN "
-    "(3 points), every step is rejected ('step size collapsed to 3.24e-10 s at t = 0 s'), "
-    "RunResult.summary raises ValueError on the empty window and the CLI exits with a "
-    "traceback, having written the NaN frame"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=INITIAL_FINDING)
 def test_huge_initial_noise_fails_cleanly(tmp_path):
     out = tmp_path / "big.npz"
     p = simulate(
@@ -364,14 +332,6 @@ def test_huge_initial_noise_fails_cleanly(tmp_path):
     assert "radius" in p.stderr
 
 
-FOLD_FINDING = (
-    "open finding: an initial draw with eps < -1 (noise = 0.5, resolve: min eps = -1.20) "
-    "is silently folded to the radius |1 + eps| (min eps -0.98 in the run) by "
-    "A = (1 + eps)**2 in simulate/initial.py, instead of being refused"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=FOLD_FINDING)
 def test_initial_radius_through_zero_is_refused_not_folded(tmp_path):
     sets = [FD, "initial.noise=0.5", 'numerics.regularisation="resolve"', "run.periods=0.2"]
     sc = load_scene("fig3", sets)
