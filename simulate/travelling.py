@@ -343,6 +343,13 @@ def configure(parser) -> None:
         "--start-periods", type=float, default=20.0, help="start-up run, linear periods (20)"
     )
     parser.add_argument(
+        "--bisect-tol",
+        type=float,
+        default=1e-4,
+        metavar="TOL",
+        help="L_lim bracket, lambda_lin (1e-4)",
+    )
+    parser.add_argument(
         "--quick", action="store_true", help="coarse grid (32 points per lambda_lin)"
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -369,6 +376,7 @@ def main(args) -> int:
     import contextlib
     import json
     import sys
+    import time
 
     from .continuation import Options, continue_branch, grid_size, report
     from .scene import SceneError, load_scene
@@ -379,6 +387,8 @@ def main(args) -> int:
         ppl = args.points_per_lambda or (32 if args.quick else 64)
         if ppl < 16:
             raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
+        if not 0 < args.bisect_tol < 1:
+            raise _BadInput(f"--bisect-tol must be in (0, 1), got {args.bisect_tol}")
         if not args.start_periods > 0:
             raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
         scene = load_scene(args.scene, args.overrides)
@@ -395,7 +405,7 @@ def main(args) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     lam = scene.lambda_lin_m
-    opts = Options(points_per_lambda=ppl)
+    opts = Options(points_per_lambda=ppl, bisect_tol=args.bisect_tol)
     try:
         from threadpoolctl import threadpool_limits  # dense LAPACK of this size gains nothing
 
@@ -404,10 +414,12 @@ def main(args) -> int:
         limit = contextlib.nullcontext()
     try:
         with limit:
+            t0 = time.perf_counter()
             start = start_from_simulation(
                 scene, a * lam, grid_size(a * lam, lam, ppl), periods=args.start_periods
             )
             branch = continue_branch(scene, start, b * lam, opts, progress=not args.quiet)
+            branch.wall_s["start_run"] = time.perf_counter() - t0 - branch.wall_s["total"]
             out = report(branch, scene, opts)
     except (NewtonFailed, RuntimeError) as exc:
         print(f"{prog}: failed: {exc}", file=sys.stderr)
