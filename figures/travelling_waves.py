@@ -1,14 +1,16 @@
 """The one-wave travelling-wave branch of a periodic tube against its length.
 
 What it shows
-    The branch computed by ``simulate travelling-wave`` (the paper's
-    parameters, scene ``fig3``): (a) the wave speed c, (b) the amplitude of the
-    radius strain ε, (c) the leading growth rate of perturbations in the
-    moving frame (neutral modes removed), for long waves (wavelength ≥ 10 a*,
-    where lubrication theory holds) and for every kept mode, against
-    L/λ_lin.  Marked: the loss of stability to long waves (L_lim), the one
-    to any kept mode, the paper's 6.6 λ_lin, and the branch end beside the
-    linear neutral point of mode 1.
+    Left, the branch computed by ``simulate travelling-wave`` (the paper's
+    parameters, scene ``fig3``, 64 points per λ_lin): (a) the wave speed c,
+    (b) the amplitude of the radius strain ε, (c) the leading growth rate of
+    perturbations in the moving frame (neutral modes removed), for long waves
+    (wavelength ≥ 10 a*, where lubrication theory holds) and for every kept
+    mode, against L/λ_lin.  Marked: the loss of stability to long waves
+    (L_lim), the one to any kept mode, the paper's 6.6 λ_lin, and the linear
+    neutral point of mode 1 where the branch ends.  Right, L_lim against the
+    viscosity μ (log-log, with the fitted exponent and the paper's −0.51) and
+    n = L_lim/λ_lin with the critical mode numbers.
 
 Command
     ``OPENBLAS_NUM_THREADS=1 python figures/travelling_waves.py`` writes
@@ -17,8 +19,9 @@ Command
     λ_lin on 32 points per λ_lin (the plumbing, for the tests).
 
 Runtime
-    About 70 s for the full branch (64 points per λ_lin, 1 to 8.83 λ_lin and
-    both bisections) on one core; ``--quick`` about 5 s.
+    About 60 s for the branch (64 points per λ_lin, 1 to 8.83 λ_lin and both
+    bisections) and 90 s for the seven viscosities, on one core; ``--quick``
+    (no μ panel) about 4 s; ``--replot`` redraws from the JSON.
 """
 
 from __future__ import annotations
@@ -34,26 +37,42 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense LAPACK: thread
 HERE = Path(__file__).resolve().parent
 
 
-def compute(lengths: str, points_per_lambda: int, path: Path) -> dict:
+MU = (0.5e-3, 0.75e-3, 1e-3, 1.5e-3, 2.25e-3, 3e-3, 4.5e-3)  # Pa s; the paper's is 1.5e-3
+
+
+def compute(lengths: str, points_per_lambda: int, path: Path, *extra: str) -> dict:
     """Run the continuation (as ``simulate travelling-wave``) and write its JSON to ``path``."""
+    import contextlib
+    import io
+
     from simulate.travelling import configure, main
 
     parser = argparse.ArgumentParser()
     configure(parser)
-    args = parser.parse_args(
-        [
-            "--lengths",
-            lengths,
-            "--points-per-lambda",
-            str(points_per_lambda),
-            "-o",
-            str(path),
-            "--quiet",
-        ]
-    )
-    if main(args) != 0:
-        raise SystemExit(1)
+    argv = ["--lengths", lengths, "--points-per-lambda", str(points_per_lambda), "-o", str(path)]
+    args = parser.parse_args([*argv, "--quiet", *extra])
+    with contextlib.redirect_stdout(io.StringIO()):
+        if main(args) != 0:
+            raise SystemExit(1)
     return json.loads(path.read_text())
+
+
+def compute_mu(path: Path) -> list[dict]:
+    """L_lim for each viscosity in :data:`MU` (32 points per λ_lin, where it is converged)."""
+    out = []
+    for mu in MU:
+        d = compute("1:14", 32, path, "--bisect-tol", "1e-5", "--set", f"parameters.mu={mu}")
+        out.append(
+            {
+                "mu_pa_s": mu,
+                "lambda_lin_m": d["lambda_lin_m"],
+                "L_lim_over_lambda_lin": d["L_lim_over_lambda_lin"],
+                "critical_modes": d["critical"]["modes"] if d["critical"] else None,
+                "branch_end_over_lambda_lin": d["branch_end_over_lambda_lin"],
+            }
+        )
+    path.unlink()
+    return out
 
 
 def plot(data: dict, out: Path) -> list[Path]:
@@ -64,9 +83,13 @@ def plot(data: dict, out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    pts = [p for p in data["branch"]]
+    pts = data["branch"]
     x = np.array([p["length_over_lambda_lin"] for p in pts])
-    fig, ax = plt.subplots(3, 1, figsize=(6, 8), sharex=True, constrained_layout=True)
+    mu = data.get("mu_dependence")
+    fig = plt.figure(figsize=(11 if mu else 6, 8), constrained_layout=True)
+    grid = fig.add_gridspec(3, 2 if mu else 1)
+    ax = [fig.add_subplot(grid[0, 0])]
+    ax += [fig.add_subplot(grid[i, 0], sharex=ax[0]) for i in (1, 2)]
     ax[0].plot(x, [1e3 * p["speed_m_per_s"] for p in pts], ".-")
     ax[0].set_ylabel("speed c [mm/s]")
     ax[1].plot(x, [p["amplitude"] for p in pts], ".-")
@@ -102,6 +125,26 @@ def plot(data: dict, out: Path) -> list[Path]:
         else f"one-wave branch, {data['points_per_lambda_lin']} points/λ_lin",
         fontsize=9,
     )
+    if mu:
+        m = np.array([r["mu_pa_s"] for r in mu])
+        L_lim = np.array([r["L_lim_over_lambda_lin"] * r["lambda_lin_m"] for r in mu])
+        ratio = np.array([r["L_lim_over_lambda_lin"] for r in mu])
+        slope, icpt = np.polyfit(np.log(m), np.log(L_lim), 1)
+        a = fig.add_subplot(grid[0:2, 1])
+        a.loglog(1e3 * m, 1e3 * L_lim, "o", label="continuation")
+        a.loglog(1e3 * m, 1e3 * np.exp(icpt) * m**slope, "-", label=f"fit: L_lim ∝ μ^{slope:.3f}")
+        a.loglog(
+            1e3 * m, 1e3 * L_lim[m == 1.5e-3] * (m / 1.5e-3) ** -0.51, ":", label="paper: μ^-0.51"
+        )
+        a.set_xlabel("μ [mPa s]")
+        a.set_ylabel("L_lim [mm]")
+        a.legend(fontsize=7)
+        b = fig.add_subplot(grid[2, 1])
+        b.semilogx(1e3 * m, ratio, "o-")
+        for mi, r, rec in zip(m, ratio, mu, strict=True):
+            b.annotate(str(rec["critical_modes"]), (1e3 * mi, r), fontsize=7)
+        b.set_xlabel("μ [mPa s]")
+        b.set_ylabel("n = L_lim / λ_lin (critical modes)")
     paths = [out, out.with_suffix(".pdf")]
     for p in paths:
         fig.savefig(p, dpi=150)
@@ -123,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
         data = compute("1:3", 32, data_path)
     else:
         data = compute("1:10", 64, data_path)
+        data["mu_dependence"] = compute_mu(data_path.with_name("mu.json"))
+        data_path.write_text(json.dumps(data, indent=2) + "\n")
     paths = plot(data, args.output)
     print(f"wrote {', '.join(map(str, paths))} and {data_path}; wall {data['wall_s']}")
     return 0

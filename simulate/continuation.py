@@ -58,6 +58,7 @@ __all__ = [
     "critical",
     "linear_neutral_length",
     "report",
+    "solve_at",
 ]
 
 
@@ -164,7 +165,9 @@ def _predict(points: list[Point], disc: Discretisation) -> tuple[np.ndarray, flo
     return a1 + t * (a1 - a0), (c1 + t * (c1 - c0)) * disc.L
 
 
-def _solve(scene, points, L, n, opts) -> Wave:
+def solve_at(scene, points: list[Point], L: float, n: int, opts: Options = Options()) -> Wave:
+    """The wave at length ``L`` on ``n`` points by Newton from the secant predictor
+    of ``points`` (branch points near ``L``); fails onto the uniform state too."""
     disc = discretisation(scene, L, n)
     a, c = _predict(points, disc)
     w = newton(disc, a, c, tol=opts.tol, maxiter=8)
@@ -197,7 +200,7 @@ def continue_branch(
     while L < L_max * (1 - 1e-12):
         L_try = min(L + step, L_max)
         try:
-            w = _solve(scene, points, L_try, grid_size(L_try, lam, opts.points_per_lambda), opts)
+            w = solve_at(scene, points, L_try, grid_size(L_try, lam, opts.points_per_lambda), opts)
         except NewtonFailed:
             step /= 2
             if step < opts.step_min * lam:
@@ -285,7 +288,7 @@ def _bisect_loss(scene, branch: Branch, opts: Options, rate: str):
     n = lo.wave.disc.n
     while hi.L - lo.L > opts.bisect_tol * lam:
         L = 0.5 * (lo.L + hi.L)
-        w = _solve(scene, [lo, hi] if hi.L != lo.L else [lo], L, n, opts)
+        w = solve_at(scene, [lo, hi] if hi.L != lo.L else [lo], L, n, opts)
         p = Point(w, stability(w), "bisection")
         if getattr(p, rate) > 0:
             hi = p
