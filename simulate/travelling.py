@@ -373,7 +373,6 @@ def _lengths(text: str) -> tuple[float, float]:
 
 def main(args) -> int:
     """Run ``simulate travelling-wave``; 0 on success, 2 for bad input, 1 on failure."""
-    import contextlib
     import json
     import sys
     import time
@@ -406,14 +405,12 @@ def main(args) -> int:
         return 2
     lam = scene.lambda_lin_m
     opts = Options(points_per_lambda=ppl, bisect_tol=args.bisect_tol)
-    try:
-        from threadpoolctl import threadpool_limits  # dense LAPACK of this size gains nothing
+    from threadpoolctl import threadpool_limits
 
-        limit = threadpool_limits(1)
-    except ImportError:
-        limit = contextlib.nullcontext()
     try:
-        with limit:
+        # one BLAS thread: dense LAPACK of these sizes gains nothing from more,
+        # and on a shared 2-core machine threads cost 10-40x
+        with threadpool_limits(1):
             t0 = time.perf_counter()
             start = start_from_simulation(
                 scene, a * lam, grid_size(a * lam, lam, ppl), periods=args.start_periods

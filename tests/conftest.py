@@ -15,6 +15,16 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _one_blas_thread():
+    # The dense solves of the travelling-wave tests are 10-40x slower with BLAS
+    # threads fighting over two shared cores; the 1-D solvers do not use BLAS.
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        yield
+
+
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield
