@@ -24,14 +24,13 @@ the default 5 repeats: about 3 minutes on an idle 2-core machine.
 from __future__ import annotations
 
 import argparse
-import datetime as _dt
 import json
-import os
-import platform
 import statistics
 import sys
 import time
 from pathlib import Path
+
+from simulate.provenance import machine  # noqa: E402
 
 #: name -> (scene, overrides)
 CASES: dict[str, tuple[str, list[str]]] = {
@@ -39,35 +38,6 @@ CASES: dict[str, tuple[str, list[str]]] = {
     "fig3-fd": ("fig3", ['numerics.method="fd"', "numerics.n=128", "run.periods=60"]),
     "fig2_closed-fd": ("fig2_closed", ['numerics.method="fd"', "numerics.n=128", "run.periods=60"]),
 }
-
-
-def machine() -> dict:
-    """nproc, CPU model, versions, date and the load average when the benchmark started."""
-    import numpy
-    import scipy
-
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        load = os.getloadavg()
-    except OSError:
-        load = None
-    return {
-        "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "nproc": os.cpu_count(),
-        "cpu": cpu,
-        "python": platform.python_version(),
-        "numpy": numpy.__version__,
-        "scipy": scipy.__version__,
-        "platform": platform.platform(),
-        "loadavg_at_start": load,
-    }
 
 
 def bench(name: str, repeat: int) -> dict:
@@ -106,7 +76,7 @@ def table(rows: list[dict], info: dict) -> str:
     lines = [
         f"date {info['date']}; {info['nproc']} x {info['cpu']}; python {info['python']}, "
         f"numpy {info['numpy']}, scipy {info['scipy']}; "
-        f"load average at start {info['loadavg_at_start']}",
+        f"load average at start {info['loadavg']}",
         "",
         "| case | ends | method | n | periods | median [s] | min [s] | max [s] | repeats "
         "| steps | rejected | nfev | CG iterations | CG its / nfev |",
