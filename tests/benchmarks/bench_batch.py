@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
 import statistics
 import time
 
 import numpy as np
 
 from simulate.initial import initial_state
+from simulate.provenance import machine
 from simulate.run import build_solver
 from simulate.scene import load_scene
 from simulate.stepper import integrate
@@ -47,9 +46,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--sizes", default="1,8,32")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
+    info = machine()
     print(
-        f"# {time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+        f"# {info['date']}, {info['cpu']}, {info['nproc']} cores, load {info['loadavg']}, "
+        f"Python {info['python']}, numpy {info['numpy']}"
     )
     print(f"{'solver':<10} {'M':>4} {'median s':>9} {'per run s':>10} {'speed-up':>9} {'nfev':>6}")
     for method in ("spectral", "fd"):
