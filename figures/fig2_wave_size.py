@@ -1,0 +1,250 @@
+r"""Fig 2 of Julien & Alim (PNAS 2018): wave size λ against tube length L.
+
+What it shows
+    One point per run: the wave size λ (the inverse of the dominant spatial
+    frequency of the radius, over the last ten periods; :mod:`simulate.analysis`)
+    against the tube length L, both in units of λ_lin, for three ends:
+    (A) ``closed`` (the Methods: radius and concentration held at both ends,
+    fluid free to cross them), (B) ``periodic``, and (C) ``sealed`` (no flux of
+    fluid or chemical through the ends, what "closed" suggests physically).
+    Drawn for reference: λ = λ_lin (dotted), λ = L and λ = L/2.  Each run starts
+    from Gaussian noise of standard deviation 0.01 on the radius and runs 60
+    linear periods with finite differences (``numerics.method = "fd"``, the
+    paper's parameters otherwise) on ``numerics.n`` = 64 points per λ_lin
+    (rounded, even), so the grid spacing is the same for every length; the
+    noise is drawn on the first n/4 modes of the tube (``initial.noise_modes``;
+    32 at L = 2 λ_lin as in the shipped scenes), so its shortest wavelength,
+    4 grid spacings, is the same for every length too.
+
+    The JSON records every run and, per boundary, how many runs sit within
+    25 % of λ_lin, how many have λ within 25 % of L (the wave scales with the
+    tube) and the rest, over all lengths and over L ≥ 1.5 λ_lin (where λ_lin
+    and L are told apart).
+
+Command
+    ``python figures/fig2_wave_size.py`` runs 12 lengths (0.5 to 4 λ_lin) x
+    3 seeds x 3 boundaries into ``runs/fig2/{closed,periodic,sealed}`` (the
+    ensemble machinery of :mod:`simulate.ensemble`: resumable, one ``.npz`` per
+    run and an ``index.json``), then draws ``fig2_wave_size.png``/``.pdf`` and
+    writes ``fig2_wave_size.json`` beside this script (``-o PATH`` elsewhere).
+    ``--plot-only`` redraws from the indices; ``--quick`` (2 lengths, 1 seed,
+    12 periods, 32 points per λ_lin) checks the plumbing for the tests.
+
+Runtime
+    Full: 108 runs, about 6 min on 2 cores (measured 5.6 min with another
+    2-process job sharing the machine; the time is in the JSON); ``--quick``
+    about 8 s; ``--plot-only`` about 2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+#: Boundary -> (shipped scene, extra overrides).
+BOUNDARIES = {
+    "closed": ("fig2_closed", ()),
+    "periodic": ("fig2_periodic", ('numerics.method="fd"',)),
+    "sealed": ("fig2_closed", ('tube.boundary="sealed"',)),
+}
+
+#: A wave size within this relative distance of a reference counts as it.
+TOLERANCE = 0.25
+
+
+def protocol(quick: bool) -> dict:
+    """Lengths (λ_lin), seeds, periods and points per λ_lin of the full or quick figure."""
+    if quick:
+        return {"lengths": [1.0, 2.0], "seeds": [0], "periods": 12, "points_per_lambda": 32}
+    lengths = [round(float(x), 4) for x in np.linspace(0.5, 4.0, 12)]
+    return {"lengths": lengths, "seeds": [0, 1, 2], "periods": 60, "points_per_lambda": 64}
+
+
+def grid_points(length: float, per_lambda: int) -> int:
+    """``numerics.n`` for a tube of ``length`` λ_lin: ``per_lambda`` per λ_lin, even, >= 16."""
+    return max(16, 2 * int(round(per_lambda * length / 2)))
+
+
+def batch(boundary: str, proto: dict):
+    """The :class:`simulate.ensemble.Batch` of one boundary: every length and seed."""
+    from simulate.ensemble import Batch, Job, scene_base
+
+    name, extra = BOUNDARIES[boundary]
+    overrides = (*extra, "initial.noise=0.01", f"run.periods={proto['periods']}")
+    base, source = scene_base(name, overrides)
+    jobs = []
+    for i, length in enumerate(proto["lengths"]):
+        n = grid_points(length, proto["points_per_lambda"])
+        sets = (f"tube.length={length!r}", f"numerics.n={n}", f"initial.noise_modes={n // 4}")
+        values = (("tube.length", length), ("numerics.n", n))
+        jobs += [Job(f"point-{i:04d}-seed-{s:05d}", s, sets, values) for s in proto["seeds"]]
+    vary = {"tube.length": list(proto["lengths"])}
+    return Batch("sweep", base, source, tuple(jobs), overrides, vary)
+
+
+def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) -> float:
+    """Run (or complete) the three sweeps into ``runs/BOUNDARY``; the wall time [s]."""
+    from simulate.ensemble import run_batch
+
+    start = time.perf_counter()
+    for boundary in BOUNDARIES:
+        run_batch(batch(boundary, proto), runs / boundary, workers=workers, progress=progress)
+    return time.perf_counter() - start
+
+
+def classify(size: float, length: float) -> str:
+    """``"lambda_lin"``, ``"L"`` or ``"other"``: which reference the wave size ``size`` matches.
+
+    Both in units of λ_lin; λ_lin is tried first.
+    """
+    if abs(size - 1.0) <= TOLERANCE:
+        return "lambda_lin"
+    if abs(size / length - 1.0) <= TOLERANCE:
+        return "L"
+    return "other"
+
+
+def collect(runs: Path) -> dict:
+    """Per boundary: the runs of its index and the counts of :func:`classify`."""
+    out = {}
+    for boundary in BOUNDARIES:
+        index = json.loads((runs / boundary / "index.json").read_text())
+        points, failed = [], []
+        for e in index["runs"]:
+            s = e.get("summary") or {}
+            length = e["values"]["tube.length"]
+            if e["status"] != "ok" or s.get("wave_size_over_lambda_lin") is None:
+                failed.append({"run": e["run"], "message": e.get("message", "")})
+                continue
+            size = s["wave_size_over_lambda_lin"]
+            points.append(
+                {
+                    "run": e["run"],
+                    "seed": e["seed"],
+                    "length_over_lambda_lin": length,
+                    "n": e["values"]["numerics.n"],
+                    "wave_size_over_lambda_lin": size,
+                    "matches": classify(size, length),
+                    "pattern": s.get("pattern"),
+                    "max_abs_eps": s.get("max_abs_eps"),
+                    "wall_s": e.get("wall_s"),
+                }
+            )
+
+        def counts(pts):
+            c = {"lambda_lin": 0, "L": 0, "other": 0}
+            for p in pts:
+                c[p["matches"]] += 1
+            return c | {"runs": len(pts)}
+
+        long = [p for p in points if p["length_over_lambda_lin"] >= 1.5]
+        out[boundary] = {
+            "scene": index["source"],
+            "overrides": index["overrides"],
+            "counts_all": counts(points),
+            "counts_L_ge_1.5": counts(long),
+            "failed": failed,
+            "runs": points,
+        }
+    return out
+
+
+def plot(data: dict, out: Path) -> list[Path]:
+    """Three panels, one per boundary; returns the files written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    titles = {
+        "closed": "A  closed (a, c held; flux free)",
+        "periodic": "B  periodic",
+        "sealed": "C  sealed (no flux)",
+    }
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=True, constrained_layout=True)
+    lengths = data["protocol"]["lengths"]
+    x = np.linspace(0, max(lengths) * 1.05, 50)
+    for ax, (boundary, d) in zip(axes, data["boundaries"].items(), strict=True):
+        L = np.array([p["length_over_lambda_lin"] for p in d["runs"]])
+        lam = np.array([p["wave_size_over_lambda_lin"] for p in d["runs"]])
+        seeds = np.array([p["seed"] for p in d["runs"]])
+        jitter = 0.03 * (seeds - np.mean(data["protocol"]["seeds"]))
+        ax.plot(L + jitter, lam, "o", ms=4, alpha=0.8, label="one run")
+        ax.axhline(1.0, color="k", ls=":", lw=1, label="λ_lin")
+        ax.plot(x, x, color="C3", lw=0.8, label="λ = L")
+        ax.plot(x, x / 2, color="C2", lw=0.8, ls="--", label="λ = L/2")
+        c = d["counts_L_ge_1.5"]
+        ax.set_title(
+            f"{titles[boundary]}\nL ≥ 1.5 λ_lin: {c['lambda_lin']}/{c['runs']} at λ_lin, "
+            f"{c['L']}/{c['runs']} at L",
+            fontsize=9,
+        )
+        ax.set_xlabel("tube length L / λ_lin")
+        ax.set_xlim(0, x[-1])
+        ax.set_ylim(0, max(4.2, 1.05 * lam.max() if lam.size else 0))
+    axes[0].set_ylabel("wave size λ / λ_lin")
+    axes[0].legend(fontsize=8, loc="upper left")
+    p = data["protocol"]
+    fig.suptitle(
+        f"Fig 2: {len(p['seeds'])} seeds per length, noise 0.01, {p['periods']} periods, "
+        f"finite differences, {p['points_per_lambda']} points per λ_lin",
+        fontsize=10,
+    )
+    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
+    for path in paths:
+        fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the sweeps (unless ``--plot-only``), write the JSON, draw the figure."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("-o", "--output", type=Path, default=HERE / "fig2_wave_size.png")
+    parser.add_argument(
+        "--runs", type=Path, default=None, help="run directory (runs/fig2, quick: runs/fig2_quick)"
+    )
+    parser.add_argument("--quick", action="store_true", help="2 lengths, 1 seed, 12 periods")
+    parser.add_argument("--plot-only", action="store_true", help="redraw from the run indices")
+    parser.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    proto = protocol(args.quick)
+    runs = args.runs or ROOT / "runs" / ("fig2_quick" if args.quick else "fig2")
+    wall = None
+    if not args.plot_only:
+        wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
+    data_path = args.output.with_suffix(".json")
+    previous = json.loads(data_path.read_text()) if data_path.is_file() else {}
+    from simulate.provenance import machine
+
+    data = {
+        "figure": "Fig 2: wave size against tube length",
+        "protocol": proto | {"noise": 0.01, "method": "fd", "tolerance": TOLERANCE},
+        "runs_dir": str(runs),
+        "wall_s": wall if wall is not None else previous.get("wall_s"),
+        "machine": machine(),
+        "boundaries": collect(runs),
+    }
+    data_path.write_text(json.dumps(data, indent=1) + "\n")
+    paths = plot(data, args.output)
+    for boundary, d in data["boundaries"].items():
+        print(f"{boundary}: all {d['counts_all']}, L >= 1.5 lambda_lin {d['counts_L_ge_1.5']}")
+    print(f"wrote {', '.join(map(str, paths))} and {data_path}; simulations {wall} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

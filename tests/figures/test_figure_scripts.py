@@ -1,0 +1,105 @@
+"""The figure scripts of Figs 2 and 3: their ``--quick`` modes run end to end and
+write the figure and its JSON; the pieces with arithmetic (the Wilson interval,
+the settling time, the wave-size references) against known answers."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+FIGURES = Path(__file__).resolve().parents[2] / "figures"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"figure_{name}", FIGURES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _quick(name: str, tmp_path: Path, *extra: str) -> dict:
+    out = tmp_path / f"{name}.png"
+    argv = [sys.executable, str(FIGURES / f"{name}.py"), "--quick", "--quiet"]
+    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    for suffix in (".png", ".pdf", ".json"):
+        assert out.with_suffix(suffix).stat().st_size > 0
+    return json.loads(out.with_suffix(".json").read_text())
+
+
+def test_fig2_quick(tmp_path):
+    data = _quick("fig2_wave_size", tmp_path)
+    assert set(data["boundaries"]) == {"closed", "periodic", "sealed"}
+    assert data["wall_s"] > 0
+    for b, d in data["boundaries"].items():
+        assert (tmp_path / "runs" / b / "index.json").is_file()
+        assert d["counts_all"]["runs"] == len(d["runs"]) == 2, d["failed"]
+        assert sum(d["counts_all"][k] for k in ("lambda_lin", "L", "other")) == 2
+        for run in d["runs"]:
+            assert run["wave_size_over_lambda_lin"] > 0
+    # the grid follows the length: 32 points per lambda_lin in the quick mode
+    assert {r["n"] for r in data["boundaries"]["closed"]["runs"]} == {32, 64}
+    # --plot-only redraws from the indices, keeping the measured wall time
+    again = _quick("fig2_wave_size", tmp_path, "--plot-only")
+    assert again["wall_s"] == data["wall_s"]
+    assert again["boundaries"] == data["boundaries"]
+
+
+def test_fig3_quick(tmp_path):
+    data = _quick("fig3_patterns", tmp_path, "--workers", "2")
+    for key in ("probabilities", "settling", "runs", "paper", "wall_s", "period_s"):
+        assert key in data
+    assert len(data["runs"]) == 4, data["failed"]
+    assert sum(v["count"] for v in data["probabilities"].values()) == 4
+    for v in data["probabilities"].values():
+        lo, hi = v["wilson95"]
+        assert 0 <= lo <= v["p"] <= hi <= 1
+    for run in data["runs"]:
+        assert 10 <= run["settled_periods"] <= 15.01
+    # --data plots an existing directory without running anything
+    again = _quick("fig3_patterns", tmp_path, "--data", str(tmp_path / "runs"))
+    assert again["wall_s"] is None
+    assert again["probabilities"] == data["probabilities"]
+
+
+def test_wilson_interval():
+    fig3 = _load("fig3_patterns")
+    from scipy.stats import binomtest
+
+    for k, n in ((0, 10), (150, 300), (37, 160), (160, 160)):
+        ci = binomtest(k, n).proportion_ci(method="wilson")
+        assert fig3.wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+
+
+def test_settling_of_a_pattern_that_switches():
+    """A travelling one-wave for 30 periods, then a standing mode 2: the first
+    window of ten periods classed as mode 2 ends between 30 and 40 periods."""
+    fig3 = _load("fig3_patterns")
+    T, N = 100.0, 32
+    t = np.arange(0, 50 * T + 1e-9, T / 10)
+    xi = np.arange(N) / N
+    one = np.cos(2 * np.pi * (xi[None] - t[:, None] / T))
+    two = np.cos(4 * np.pi * xi[None]) * np.cos(2 * np.pi * t[:, None] / T)
+    eps = 0.05 * np.where(t[:, None] < 30 * T, one, two)
+    st = fig3.settling(eps, t, T)
+    assert st["classes"][0] == "one-wave"
+    assert st["classes"][-1] == "two-antisymmetric"
+    assert st["changes"] == 1
+    assert 30 < st["settled_periods"] < 40
+
+
+def test_fig2_references():
+    fig2 = _load("fig2_wave_size")
+    assert fig2.classify(1.1, 3.0) == "lambda_lin"
+    assert fig2.classify(2.9, 3.0) == "L"
+    assert fig2.classify(1.5, 3.0) == "other"
+    assert fig2.grid_points(0.5, 64) == 32
+    assert fig2.grid_points(4.0, 64) == 256
+    assert fig2.grid_points(0.1, 64) == 16
