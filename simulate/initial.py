@@ -56,8 +56,43 @@ class InitialStateError(ValueError):
     """The requested perturbation is not a tube (the radius goes through zero)."""
 
 
-def initial_state(initial, boundary: str, grid, L: float) -> np.ndarray:
+def travelling_mode(
+    rhs, grid, L: float, mode: int, direction: int
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(eps, g - 1)`` of unit radius amplitude for the linear mode ``mode`` that
+    travels towards ``direction * z``, on ``grid``.
+
+    The 2x2 matrix of the linear dynamics of that Fourier mode is measured from
+    the solver's own right-hand side (responses to cosine perturbations of
+    :math:`\epsilon` and of :math:`g` of size 1e-7), so the mode is that of the
+    discretisation.  A mode :math:`e^{ikz+st}` travels towards :math:`-z` if
+    :math:`\operatorname{Im}s>0`.
+    """
+    z = grid.nodes(np.array([L]))[0]
+    wave = np.cos(2 * np.pi * mode * z / L)
+    delta = 1e-7
+    Ls = np.array([[L]])
+    columns = []
+    for field in (0, 1):
+        eps = delta * wave if field == 0 else np.zeros_like(z)
+        g = (1 + eps) ** 2 + (delta * wave if field == 1 else 0.0)
+        dy = rhs(np.zeros(1), np.stack([(1 + eps) ** 2, g])[None], Ls)[0]
+        deps = dy[0] / (2 * (1 + eps))
+        columns.append([np.fft.rfft(deps)[mode], np.fft.rfft(dy[1] - 2 * (1 + eps) * deps)[mode]])
+    # response of mode m per unit cosine: rfft of cos has n/2 in mode m; the
+    # g tendency is taken at fixed concentration so columns are in (eps, g - A)
+    Mm = np.array(columns).T / (delta * len(z) / 2)
+    s, v = np.linalg.eig(Mm)
+    j = int(np.argmin(direction * s.imag))  # +z needs Im s < 0
+    vec = v[:, j] / v[0, j]
+    phase = np.exp(2j * np.pi * mode * z / L)
+    return np.real(vec[0] * phase), np.real(vec[1] * phase)
+
+
+def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarray:
     """State ``(1, 2, N)`` on ``grid`` for a tube of length ``L``.
+
+    ``rhs`` (the solver's right-hand side) is needed for a travelling mode only.
 
     Raises
     ------
@@ -66,7 +101,15 @@ def initial_state(initial, boundary: str, grid, L: float) -> np.ndarray:
         radius through zero somewhere (rather than folding it to ``|1 + eps|``).
     """
     xi = grid.nodes(np.array([L]))[0] / L
-    eps = radius_perturbation(initial, boundary, xi)
+    direction = getattr(initial, "direction", 0)
+    if direction and boundary != "periodic":
+        raise InitialStateError("[initial] direction needs a periodic tube")
+    if direction:
+        eps, dc = travelling_mode(rhs, grid, L, initial.mode, direction)
+        eps, dc = initial.amplitude * eps, initial.amplitude * dc
+    else:
+        eps = radius_perturbation(initial, boundary, xi)
+        dc = 0.0
     what = (
         f"[initial] {'noise' if initial.kind == 'noise' else 'amplitude'} = {initial.amplitude:g}"
     )
@@ -77,7 +120,7 @@ def initial_state(initial, boundary: str, grid, L: float) -> np.ndarray:
             f"(1 + eps = {1 + eps[j]:.3g}); use a smaller amplitude"
         )
     A = (1 + eps) ** 2
-    y = _project(grid, np.stack([A, A])[None], L)
+    y = _project(grid, np.stack([A, A * (1 + dc)])[None], L)
     if np.min(y[:, 0]) <= 0:
         j = int(np.argmin(y[0, 0]))
         raise InitialStateError(

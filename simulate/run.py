@@ -283,7 +283,7 @@ def run(scene, *, progress: bool = False) -> RunResult:
         grid, rhs = build_solver(scene, n)
         t0 = bounds[seg]
         if y is None:
-            y = initial_state(scene.initial, tube.boundary, grid, L0)
+            y = initial_state(scene.initial, tube.boundary, grid, L0, rhs)
         else:
             y = _interpolate(y, n, spectral, periodic)
         inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]

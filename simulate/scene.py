@@ -89,7 +89,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "tube": ("length", "length_m", "boundary"),
     "flow": ("J_net", "J_osc", "omega"),
     "growth": ("final_length", "final_length_m", "duration_periods", "rate_m_per_s"),
-    "initial": ("noise", "mode", "amplitude", "seed", "noise_basis", "noise_modes"),
+    "initial": ("noise", "mode", "amplitude", "direction", "seed", "noise_basis", "noise_modes"),
     "run": ("periods", "t_end_s", "save_every_s"),
     "numerics": (
         "method",
@@ -112,7 +112,7 @@ _ALTERNATIVES: dict[tuple[str, str], tuple[str, ...]] = {
     ("growth", "final_length_m"): ("final_length",),
     ("growth", "duration_periods"): ("rate_m_per_s",),
     ("growth", "rate_m_per_s"): ("duration_periods",),
-    ("initial", "noise"): ("mode", "amplitude"),
+    ("initial", "noise"): ("mode", "amplitude", "direction"),
     ("initial", "mode"): ("noise",),
     ("initial", "amplitude"): ("noise",),
     ("run", "periods"): ("t_end_s",),
@@ -157,7 +157,10 @@ class Initial:
 
     ``kind`` is ``"noise"`` (``amplitude`` is the standard deviation, ``mode`` is
     0) or ``"mode"`` (one mode number ``mode`` of ``amplitude``).  ``noise_basis``
-    and ``noise_modes`` only matter for noise.
+    and ``noise_modes`` only matter for noise.  ``direction`` (mode only,
+    periodic tubes): 0 for a cosine of the radius (a standing wave, which the
+    mirror symmetry keeps for a long time), +1 or -1 for the linear mode that
+    travels towards +z or -z (radius and chemical from its eigenvector).
     """
 
     kind: str
@@ -166,6 +169,7 @@ class Initial:
     seed: int
     noise_basis: str
     noise_modes: int
+    direction: int = 0
 
 
 @dataclass(frozen=True)
@@ -225,7 +229,7 @@ class Scene:
         if i.kind == "noise":
             initial: dict = {"noise": i.amplitude}
         else:
-            initial = {"mode": i.mode, "amplitude": i.amplitude}
+            initial = {"mode": i.mode, "amplitude": i.amplitude, "direction": i.direction}
         initial |= {"seed": i.seed, "noise_basis": i.noise_basis, "noise_modes": i.noise_modes}
         numerics: dict = {"method": nu.method, "n": nu.n}
         numerics |= {"rtol": nu.rtol} if nu.dt_s is None else {"dt_s": nu.dt_s}
@@ -620,7 +624,12 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
         amplitude = i.number("amplitude", 1e-6)
         if not 0 < abs(amplitude) < 1:
             raise i.error(f"amplitude must satisfy 0 < |amplitude| < 1, got {_fmt(amplitude)}")
-        return Initial("mode", amplitude, mode, seed, basis, count)
+        direction = i.integer("direction", 0, low=-1)
+        if direction not in (-1, 0, 1):
+            raise i.error(f"direction must be -1, 0 or 1, got {direction}")
+        return Initial("mode", amplitude, mode, seed, basis, count, direction)
+    if i.has("direction"):
+        raise i.error("direction needs mode; noise has no direction")
     if i.has("amplitude"):
         raise i.error("amplitude needs mode; the standard deviation of noise is set by noise")
     noise = i.number("noise", 0.01, low=0, strict=False)

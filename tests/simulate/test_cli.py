@@ -58,3 +58,21 @@ def test_failed_run_says_why_writes_partial_result_and_exits_1(tmp_path):
     data = np.load(out)
     assert np.all(np.isfinite(data["eps"]))  # only what was computed before the failure
     assert json.loads(str(data["meta"]))["status"] == "failed"
+
+
+def test_travelling_start_needs_a_periodic_tube_and_a_mode(tmp_path):
+    r = simulate(
+        "run",
+        "fig2_closed",
+        "--quiet",
+        "--set",
+        "initial.mode=1",
+        "--set",
+        "initial.amplitude=1e-3",
+        "--set",
+        "initial.direction=1",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 2 and "periodic" in r.stderr and "Traceback" not in r.stderr
+    r = simulate("run", "fig3", "--quiet", "--set", "initial.direction=1", cwd=tmp_path)
+    assert r.returncode == 2 and "direction needs mode" in r.stderr

@@ -141,3 +141,16 @@ def test_bounded_tube_wave_size_near_lambda_lin(boundary):
         sc = load_scene("fig2_closed", [f"initial.seed={seed}", f'tube.boundary="{boundary}"'])
         sizes.append(run(sc).summary()["wave_size_over_lambda_lin"])
     assert abs(np.median(sizes) - 1) < 0.25, sizes
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_travelling_mode_start_travels_and_grows_at_the_linear_rate(direction):
+    sc = load_scene("mode", [f"initial.direction={direction}", "run.periods=2"])
+    r = run(sc)
+    amp = np.fft.rfft(r.eps, axis=-1)[:, 1]
+    # a single eigenmode: |amplitude| grows as exp(Re s t) with no beating ...
+    rate = np.polyfit(r.t, np.log(np.abs(amp)), 1)[0]
+    assert rate == pytest.approx(SPEC.growth_rate_per_s, rel=5e-3)
+    # ... and its phase turns at -direction * omega (cos(kz - omega t) travels to +z)
+    turn = np.polyfit(r.t, np.unwrap(np.angle(amp)), 1)[0]
+    assert turn == pytest.approx(-direction * SPEC.omega_rad_per_s, rel=5e-3)
