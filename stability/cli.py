@@ -24,6 +24,8 @@ import sys
 import textwrap
 from typing import Any
 
+from . import identities
+from . import text as txt
 from .parameters import PARAMETER_NAMES, ParameterError, Parameters, parse_assignments
 
 __all__ = ["main"]
@@ -102,34 +104,6 @@ def _payload(params: Parameters, spectrum) -> dict[str, Any]:
     return out
 
 
-def _fmt(value: float | None, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:
-    if value is None:
-        return "none"
-    return f"{value * scale:.{digits}g}{' ' + unit if unit else ''}"
-
-
-def _mm(value: float | None) -> str:
-    return _fmt(value, "mm", 1e3, digits=5)
-
-
-def _verdict(sp_, params: Parameters) -> str:
-    """One sentence on what the dispersion relation predicts."""
-    stiff = -params.eta * sp_.growth_rate_limit_per_s
-    if not sp_.unstable:
-        return (
-            f"the uniform state is linearly stable: sup Re s = {sp_.sup_growth_rate_per_s:.3g} 1/s,"
-            f" Re s -> {sp_.growth_rate_limit_per_s:.3g} 1/s as k -> oo (effective stiffness"
-            f" -eta*lim s = {stiff:.3g} Pa > 0); no lambda_lin, no oscillation"
-        )
-    if sp_.oscillatory:
-        return (
-            f"oscillatory instability at lambda = {_mm(sp_.lambda_max_m)}, growth rate"
-            f" {sp_.growth_rate_per_s:.4g} 1/s, period {sp_.period_s:.4g} s"
-        )
-    sup = sp_.sup_growth_rate_per_s
-    return f"stationary instability only ({sp_.reason}); sup Re s = {sup:.3g} 1/s"
-
-
 def _analyse(params: Parameters, coupling: str):
     from .spectrum import analyse
 
@@ -142,115 +116,6 @@ def _emit(args: argparse.Namespace, payload: dict[str, Any], lines: list[str]) -
         sys.stdout.write("\n")
     else:
         sys.stdout.write("\n".join(lines) + "\n")
-
-
-def _lambda_lines(sp_) -> list[str]:
-    if sp_.oscillatory:
-        approx = sp_.lambda_lin_approx_m
-        rel = "" if approx is None else f"  ({(approx / sp_.lambda_lin_m - 1) * 100:+.1f} %)"
-        derived = _mm(sp_.lambda_lin_m) if sp_.lambda_lin_m else "none (no interior maximum)"
-        return [
-            f"  derived closed form      {derived}",
-            f"  paper's formula          {_mm(sp_.lambda_lin_paper_m)}",
-            f"  paper's approximation    {_mm(approx)}{rel if sp_.lambda_lin_m else ''}",
-            f"  exact argmax of Re s     {_mm(sp_.lambda_max_m)}  (over the oscillatory modes)",
-        ]
-    lines = [f"  none: {sp_.reason}"]
-    if sp_.lambda_lin_paper_m is not None:
-        lines.append(
-            f"  (the paper's formula evaluates to {_mm(sp_.lambda_lin_paper_m)} here,"
-            " but that mode does not grow)"
-        )
-    return lines
-
-
-def _at_x_star(params: Parameters, sp_, coupling: str) -> tuple[float, float] | None:
-    """tr M and det M - (tr M)^2/4 at the derived trace maximum x*, if it exists."""
-    if sp_.lambda_lin_m is None:
-        return None
-    from .spectrum import model_functions
-
-    f = model_functions(_model(coupling))
-    v = [getattr(params, name) for name in PARAMETER_NAMES]
-    xs = (2 * math.pi / sp_.lambda_lin_m) ** 2
-    tr, det = float(f.trace(xs, *v)), float(f.det(xs, *v))
-    return tr, det - tr**2 / 4
-
-
-def _criteria_lines(sp_, params: Parameters, coupling: str) -> list[str]:
-    from .phase_diagram import REGIONS, classify
-
-    A = params.sigma0 / params.eps_sigma - params.E
-    if A > 0:
-        alpha = f"alpha = {sp_.alpha:.4g} {'>' if sp_.alpha > 1 else '<='} 1"
-    else:
-        alpha = f"alpha not real: sigma0/eps_sigma - E = {A:.4g} Pa"
-    bound = 1 + sp_.alpha**2
-    beta = f"beta = {sp_.beta:.4g} {'>' if sp_.beta > bound else '<='} 1 + alpha^2 = {bound:.4g}"
-    if A <= 0:
-        beta = f"beta = {sp_.beta:.4g}; 1 + alpha^2 needs a real alpha"
-    yes = {True: "yes", False: "no"}
-    star = _at_x_star(params, sp_, coupling)
-    if star is None:
-        tr_line = ("tr M has no interior maximum x*", "no", "")
-        w_line = ("no x*", "no", "")
-    else:
-        tr_line = (
-            f"trace maximum tr M(x*) = {star[0]:.4g} 1/s",
-            yes[star[0] > 0],
-            "<=> alpha > 1, an identity",
-        )
-        w_line = (
-            f"complex pair at x*: omega^2 = {star[1]:.3g} 1/s^2",
-            yes[star[1] > 0],
-            "its D -> 0 limit is beta > 1 + alpha^2",
-        )
-    grows = (
-        f"an oscillatory mode grows: max Re s = {sp_.growth_rate_per_s:.4g} 1/s"
-        if sp_.oscillatory
-        else "an oscillatory mode grows"
-    )
-    region, _ = classify(params.as_dict(), _model(coupling))
-    rows = [
-        ("instability", "paper", alpha, yes[sp_.paper_unstable], ""),
-        (
-            "",
-            "exact",
-            f"some k has Re s > 0: sup Re s = {sp_.sup_growth_rate_per_s:.4g} 1/s",
-            yes[sp_.unstable],
-            "",
-        ),
-        ("", "exact", *tr_line),
-        ("oscillations", "paper", beta, yes[sp_.paper_oscillatory and sp_.paper_unstable], ""),
-        ("", "exact", *w_line),
-        ("", "exact", grows, yes[sp_.oscillatory], ""),
-        ("Fig 1B", "exact", "fastest mode with lambda >= 10 a*", REGIONS[int(region)], ""),
-    ]
-    return [f"  {a:<13}{b:<7}{c:<52}{d:<5}{e}".rstrip() for a, b, c, d, e in rows]
-
-
-def _band_line(sp_, params: Parameters) -> str:
-    if not sp_.stationary_bands_m:
-        return "  none: no real eigenvalue is positive"
-    return "\n".join(_one_band(band, sp_, params) for band in sp_.stationary_bands_m)
-
-
-def _one_band(band, sp_, params: Parameters) -> str:
-    lo, hi = band
-    longest = 2 * math.pi * params.a / 1e-4  # the longest wavelength analyse() examines
-    if hi >= 0.999 * longest:
-        where = f"every lambda > {_mm(lo)}" if lo > 0 else "every wavelength"
-        where += f" (up to the longest examined, {_mm(longest)})"
-    elif lo == 0.0:
-        where = f"lambda < {_mm(hi)} (= {hi / params.a:.3g} a*)"
-    else:
-        where = f"{_mm(lo)} < lambda < {_mm(hi)}"
-    out = f"  {where}: a real eigenvalue > 0"
-    if lo == 0.0:
-        out += f"; Re s -> {sp_.growth_rate_limit_per_s:.4g} 1/s as k -> oo"
-        if hi < 10 * params.a:
-            out += "\n  (wavelengths below 10 a*, where lubrication theory does not hold)"
-    return out
 
 
 # ----------------------------------------------------------------------
@@ -273,22 +138,24 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
         unit, meaning = _DESCRIPTION[name]
         lines.append(f"  {name:<10}= {value:<12.6g} {unit:<6} {meaning}{mark}")
     lines += ["", "Criteria (paper's closed form, and exact from the dispersion relation)"]
-    lines += _criteria_lines(sp_, params, args.coupling)
-    lines += ["", "Most unstable wavelength lambda_lin"] + _lambda_lines(sp_)
+    lines += txt.criteria_lines(sp_, params, args.coupling)
+    lines += ["", "Most unstable wavelength lambda_lin"] + txt.lambda_lines(sp_)
     lines += ["", "Fastest oscillatory mode"]
     if sp_.oscillatory:
         lines.append(f"  growth rate              {sp_.growth_rate_per_s:.4g} 1/s")
         lines.append(
             f"  omega                    {sp_.omega_rad_per_s:.4g} rad/s"
-            f"  (closed form {_fmt(sp_.omega_closed_form_rad_per_s)})"
+            f"  (closed form {txt.fmt(sp_.omega_closed_form_rad_per_s)})"
         )
         lines.append(f"  period                   {sp_.period_s:.4g} s")
     else:
         lines.append(f"  none: {sp_.reason}")
-    lines += ["", "Stationary band (a positive real eigenvalue)", _band_line(sp_, params)]
+    lines += ["", "Stationary band (a positive real eigenvalue)", txt.band_lines(sp_, params)]
     name = "C = pi a^2 c, as printed" if other.coupling == "integrated" else "the local c"
     lines += ["", f"The other coupling ({other.coupling}: stress proportional to {name}) predicts"]
-    lines += textwrap.wrap(_verdict(other, params), 96, initial_indent="  ", subsequent_indent="  ")
+    lines += textwrap.wrap(
+        txt.verdict(other, params), 96, initial_indent="  ", subsequent_indent="  "
+    )
     if args.coupling == "integrated":
         lines.append("  The local coupling is the one that reproduces the paper's closed forms.")
     elif not other.oscillatory:
@@ -302,14 +169,14 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
 def cmd_lambda_lin(args: argparse.Namespace, params: Parameters) -> int:
     sp_ = _analyse(params, args.coupling)
     payload = _payload(params, sp_)
-    lines = [f"lambda_lin ({args.coupling} coupling)"] + _lambda_lines(sp_)
+    lines = [f"lambda_lin ({args.coupling} coupling)"] + txt.lambda_lines(sp_)
     if sp_.oscillatory:
         lines.append(
             f"  growth rate {sp_.growth_rate_per_s:.4g} 1/s, omega {sp_.omega_rad_per_s:.4g}"
             f" rad/s, period {sp_.period_s:.4g} s"
         )
     if args.symbolic:
-        exprs = _lambda_lin_expressions(_model(args.coupling))
+        exprs = identities.lambda_lin_expressions(_model(args.coupling))
         payload["symbolic"] = _symbolic_payload(exprs)
         lines += _symbolic_lines(exprs)
     _emit(args, payload, lines)
@@ -319,9 +186,11 @@ def cmd_lambda_lin(args: argparse.Namespace, params: Parameters) -> int:
 def cmd_criteria(args: argparse.Namespace, params: Parameters) -> int:
     sp_ = _analyse(params, args.coupling)
     payload = _payload(params, sp_)
-    lines = [f"Criteria ({args.coupling} coupling)"] + _criteria_lines(sp_, params, args.coupling)
+    lines = [f"Criteria ({args.coupling} coupling)"] + txt.criteria_lines(
+        sp_, params, args.coupling
+    )
     if args.symbolic:
-        exprs = _criteria_expressions(_model(args.coupling))
+        exprs = identities.criteria_expressions(_model(args.coupling))
         payload["symbolic"] = _symbolic_payload(exprs)
         lines += _symbolic_lines(exprs)
     _emit(args, payload, lines)
@@ -387,58 +256,6 @@ def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
 # ----------------------------------------------------------------------
 # Symbolic output
 # ----------------------------------------------------------------------
-def _lambda_lin_expressions(model) -> dict[str, Any]:
-    """Derived and printed λ_lin (sympy), for ``--symbolic``."""
-    from .closed_forms import derive, printed
-
-    d, p = derive(model), printed()
-    return {
-        "x_star = k*^2, derived (d tr M / d k^2 = 0)": d.x_star,
-        "lambda_lin, derived = 2 pi / sqrt(x_star)": d.lambda_lin,
-        "lambda_lin, printed": p.lambda_lin,
-        "lambda_lin, printed approximation": p.lambda_lin_approx,
-    }
-
-
-def _criteria_expressions(model) -> dict[str, Any]:
-    """Printed criteria and their derived counterparts (sympy), for ``--symbolic``.
-
-    The derived ones are written with :math:`A=\\sigma_0/\\epsilon_\\sigma-E>0`
-    (substituting :math:`\\sigma_0=\\epsilon_\\sigma(E+A)`), which lets sympy
-    take the square roots.
-    """
-    import sympy as sp
-
-    from .closed_forms import derive, printed
-    from .model import SYMBOLS as S
-
-    d, p = derive(model), printed()
-    A = sp.Symbol("A", positive=True)
-    sub = {S["sigma0"]: S["eps_sigma"] * (S["E"] + A)}
-    out: dict[str, Any] = {
-        "alpha, printed (unstable if > 1)": p.alpha,
-        "beta, printed (oscillatory if > 1 + alpha^2)": p.beta,
-    }
-    if d.trace_max is None:
-        out["eta tr M(x_star), derived"] = None
-        return out
-    tr = sp.simplify((S["eta"] * d.trace_max).subs(sub))
-    identity = (sp.sqrt(A) - sp.sqrt(16 * S["mu"] * S["D"] / S["a"] ** 2)) ** 2 - 2 * S["d_c"] * S[
-        "eta"
-    ] / S["a"]
-    out["eta tr M(x_star), derived (unstable if > 0)"] = tr
-    out["eta tr M(x_star) - [(sqrt(A) - sqrt(16 mu D/a^2))^2 - 2 d_c eta/a], simplified"] = (
-        sp.simplify(tr - identity)
-    )
-    w2 = sp.simplify((d.omega**2).subs(sub))
-    out["omega^2 = det M - tr M^2/4 at x_star, derived (complex pair if > 0)"] = w2
-    out["omega^2 at D = 0 minus (d_c/a)^2 (beta^2 - (1 + alpha^2)^2), simplified"] = sp.simplify(
-        w2.subs(S["D"], 0)
-        - ((S["d_c"] / S["a"]) ** 2 * (p.beta**2 - (1 + p.alpha**2) ** 2)).subs(sub).subs(S["D"], 0)
-    )
-    return out
-
-
 def _symbolic_payload(exprs: dict) -> dict[str, Any]:
     import sympy as sp
 
