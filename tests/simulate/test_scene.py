@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import simulate.scene as scene_module
+import simulate.scene_rules as scene_rules
 from simulate.scene import (
     SECTIONS,
     STEPPERS,
@@ -215,7 +216,7 @@ def test_the_spectrum_is_computed_once_per_load(monkeypatch):
         calls.append(model)
         return analyse(params, model)
 
-    monkeypatch.setattr(scene_module, "analyse", counting)
+    monkeypatch.setattr(scene_rules, "analyse", counting)
     load_scene("fig4_growth")
     assert len(calls) == 1
 
