@@ -17,8 +17,8 @@ What it shows
     4 grid spacings, is the same for every length too.
 
     The JSON records every run and, per boundary, how many runs sit within
-    25 % of λ_lin, how many have λ within 25 % of L (the wave scales with the
-    tube) and the rest, over all lengths and over L ≥ 1.5 λ_lin (where λ_lin
+    25 % of λ_lin, how many have λ within 25 % of L or else of L/2 (the wave
+    scales with the tube) and the rest, over all lengths and over L ≥ 1.5 λ_lin (where λ_lin
     and L are told apart).
 
 Command
@@ -104,14 +104,16 @@ def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) ->
 
 
 def classify(size: float, length: float) -> str:
-    """``"lambda_lin"``, ``"L"`` or ``"other"``: which reference the wave size ``size`` matches.
+    """``"lambda_lin"``, ``"L"``, ``"L/2"`` or ``"other"``: the reference ``size`` matches.
 
-    Both in units of λ_lin; λ_lin is tried first.
+    Both in units of λ_lin; tried in that order, each within :data:`TOLERANCE`.
     """
     if abs(size - 1.0) <= TOLERANCE:
         return "lambda_lin"
     if abs(size / length - 1.0) <= TOLERANCE:
         return "L"
+    if abs(2 * size / length - 1.0) <= TOLERANCE:
+        return "L/2"
     return "other"
 
 
@@ -143,7 +145,7 @@ def collect(runs: Path) -> dict:
             )
 
         def counts(pts):
-            c = {"lambda_lin": 0, "L": 0, "other": 0}
+            c = {"lambda_lin": 0, "L": 0, "L/2": 0, "other": 0}
             for p in pts:
                 c[p["matches"]] += 1
             return c | {"runs": len(pts)}
@@ -186,8 +188,8 @@ def plot(data: dict, out: Path) -> list[Path]:
         ax.plot(x, x / 2, color="C2", lw=0.8, ls="--", label="λ = L/2")
         c = d["counts_L_ge_1.5"]
         ax.set_title(
-            f"{titles[boundary]}\nL ≥ 1.5 λ_lin: {c['lambda_lin']}/{c['runs']} at λ_lin, "
-            f"{c['L']}/{c['runs']} at L",
+            f"{titles[boundary]}\nL ≥ 1.5 λ_lin, of {c['runs']}: {c['lambda_lin']} at λ_lin, "
+            f"{c['L']} at L, {c['L/2']} at L/2",
             fontsize=9,
         )
         ax.set_xlabel("tube length L / λ_lin")

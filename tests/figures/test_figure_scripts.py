@@ -41,7 +41,7 @@ def test_fig2_quick(tmp_path):
     for b, d in data["boundaries"].items():
         assert (tmp_path / "runs" / b / "index.json").is_file()
         assert d["counts_all"]["runs"] == len(d["runs"]) == 2, d["failed"]
-        assert sum(d["counts_all"][k] for k in ("lambda_lin", "L", "other")) == 2
+        assert sum(d["counts_all"][k] for k in ("lambda_lin", "L", "L/2", "other")) == 2
         for run in d["runs"]:
             assert run["wave_size_over_lambda_lin"] > 0
     # the grid follows the length: 32 points per lambda_lin in the quick mode
@@ -99,7 +99,8 @@ def test_fig2_references():
     fig2 = _load("fig2_wave_size")
     assert fig2.classify(1.1, 3.0) == "lambda_lin"
     assert fig2.classify(2.9, 3.0) == "L"
-    assert fig2.classify(1.5, 3.0) == "other"
+    assert fig2.classify(1.5, 3.0) == "L/2"
+    assert fig2.classify(2.0, 5.0) == "other"
     assert fig2.grid_points(0.5, 64) == 32
     assert fig2.grid_points(4.0, 64) == 256
     assert fig2.grid_points(0.1, 64) == 16
