@@ -31,9 +31,11 @@ Command
     12 periods, 32 points per λ_lin) checks the plumbing for the tests.
 
 Runtime
-    Full: 108 runs, about 6 min on 2 cores (measured 5.6 min with another
-    2-process job sharing the machine; the time is in the JSON); ``--quick``
-    about 8 s; ``--plot-only`` about 2 s.
+    Full: 108 runs (2 s at 0.5 λ_lin to 10 s at 4 λ_lin each), measured
+    12.3 min with ``--workers 1`` while a two-process ensemble shared the two
+    cores (6.9 min of CPU in all, so about 4 min on two free cores: not
+    measured); the time is in the JSON.  ``--quick`` about 10 s;
+    ``--plot-only`` about 4 s.
 """
 
 from __future__ import annotations

@@ -28,10 +28,10 @@ Command
     15 periods, 32 points) checks the plumbing for the tests.
 
 Runtime
-    About 7 s of one core per 100-period run (13 s each with two running on
-    the two cores alongside other work): 160 seeds took 18 min; 300 seeds about
-    30 min.  Plotting and the settling analysis of 160 runs: about 15 s.
-    ``--quick``: about 8 s.
+    A 100-period run takes 12 s (median) with two running on the two cores:
+    160 seeds took 16.6 min (measured, alongside another job for 12 of them),
+    so 300 seeds take about 30 min.  Plotting with the settling analysis of
+    160 runs: 9 s.  ``--quick``: about 12 s.
 """
 
 from __future__ import annotations
@@ -244,7 +244,7 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
     ax.plot([], [], "k--", label="paper")
     short = {"one-wave": "1", "two-waves": "2", "three-waves": "3", "two-antisymmetric": "2 anti"}
     short |= {"two-asymmetric": "2 asym", "other": "other"}
-    ax.set_xticks(range(len(names)), [short.get(k, k) for k in names], fontsize=8)
+    ax.set_xticks(range(len(names)), [short.get(k, k) for k in names], fontsize=8, rotation=35)
     ax.set_ylabel("probability (Wilson 95 %)")
     ax.set_title(f"{data['settling']['runs']} runs", fontsize=9)
     ax.legend(fontsize=8)
