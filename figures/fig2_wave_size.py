@@ -34,7 +34,7 @@ Runtime
     Full: 108 runs (2 s at 0.5 λ_lin to 10 s at 4 λ_lin each), measured
     12.3 min with ``--workers 1`` while a two-process ensemble shared the two
     cores (6.9 min of CPU in all, so about 4 min on two free cores: not
-    measured); the time is in the JSON.  ``--quick`` about 10 s;
+    measured); the time is in the JSON.  ``--quick`` about 5 s (10 s under load);
     ``--plot-only`` about 4 s.
 """
 

@@ -100,7 +100,7 @@ def test_fig2_references():
     assert fig2.classify(1.1, 3.0) == "lambda_lin"
     assert fig2.classify(2.9, 3.0) == "L"
     assert fig2.classify(1.5, 3.0) == "L/2"
-    assert fig2.classify(2.0, 5.0) == "other"
+    assert fig2.classify(1.6, 5.0) == "other"
     assert fig2.grid_points(0.5, 64) == 32
     assert fig2.grid_points(4.0, 64) == 256
     assert fig2.grid_points(0.1, 64) == 16
