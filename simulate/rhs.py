@@ -47,7 +47,10 @@ class RightHandSide:
     grid: object
     inflow: Callable[[np.ndarray], np.ndarray] | None = None
     nfev: int = 0
-    _guess: dict = field(default_factory=dict, repr=False)
+    # The last stress solved for: the next stage's state is close to this one,
+    # so it starts the iterative (spectral) solve a few iterations from the end.
+    # Only a guess: a batch whose members changed reuses it if the shape fits.
+    _guess: np.ndarray | None = field(default=None, repr=False)
 
     def stress_and_flux(self, t, y, L):
         """Total stress at the nodes, volume flux on the faces and the inflow."""
@@ -57,11 +60,9 @@ class RightHandSide:
         m = T.mobility(eps)
         c = T.viscous(eps)
         q_left = self.inflow(t) if self.inflow is not None else None
-        guess = self._guess.get(y.shape[0])
-        if guess is None or guess.shape != P.shape:
-            guess = P
+        guess = self._guess if self._guess is not None and self._guess.shape == P.shape else P
         sigma = grid.solve_stress(c, m, c * P, L, guess, q_left)
-        self._guess[y.shape[0]] = sigma
+        self._guess = sigma
         q = -grid.to_faces(m) * grid.grad(sigma, L)
         return sigma, q, q_left
 
