@@ -1,0 +1,75 @@
+"""The Fig 5 script: ``--quick`` runs end to end into a temporary directory and
+writes the figure and its JSON; the settling rule against known answers."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+FIGURES = Path(__file__).resolve().parents[2] / "figures"
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("figure_fig5", FIGURES / "fig5_imposed_flow.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _quick(tmp_path: Path, *extra: str) -> dict:
+    out = tmp_path / "fig5.png"
+    argv = [sys.executable, str(FIGURES / "fig5_imposed_flow.py"), "--quick", "--quiet"]
+    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    for suffix in (".png", ".pdf", ".json"):
+        assert out.with_suffix(suffix).stat().st_size > 0
+    return json.loads(out.with_suffix(".json").read_text())
+
+
+def test_fig5_quick(tmp_path):
+    data = _quick(tmp_path, "--workers", "2")
+    assert (tmp_path / "runs" / "index.json").is_file()
+    assert data["wall_s"] > 0
+    assert data["failed"] == []
+    assert len(data["runs"]) == 4
+    assert len(data["map"]) == 4
+    seen = {(r["J_net_m3_per_s"], r["J_osc_m3_per_s"]) for r in data["runs"]}
+    assert seen == {(0.0, 0.0), (0.0, 6e-13), (2e-13, 0.0), (2e-13, 6e-13)}
+    for r in data["runs"]:
+        assert r["wave_size_over_lambda_lin"] > 0
+        assert r["settled_periods"] is None or 10 <= r["settled_periods"] <= 15.01
+        assert len(r["window_sizes"]) == 6  # windows ending at 10, 11, ..., 15 periods
+    for cell in data["map"]:
+        assert cell["runs"] == 1
+    # the imposed oscillating flow shows in the measured flux
+    strong = [r for r in data["runs"] if r["J_osc_m3_per_s"] > 0]
+    assert all(r["measured_osc_flow_m3_per_s"] > 1e-13 for r in strong)
+    # --plot-only redraws from the index, keeping the measured wall time
+    again = _quick(tmp_path, "--plot-only")
+    assert again["wall_s"] == data["wall_s"]
+    assert again["map"] == data["map"]
+
+
+def test_settling_of_a_wave_that_lengthens():
+    """A wave of length L/3 for 30 periods, then one of length L: the first ten-period
+    window whose wave size is the final one ends between 30 and 41 periods."""
+    fig5 = _load()
+    T, N, L = 100.0, 64, 3.0
+    t = np.arange(0, 50 * T + 1e-9, T / 10)
+    z = np.linspace(0, L, N)
+    short = np.cos(2 * np.pi * (3 * z[None] / L - t[:, None] / T))
+    long = np.cos(2 * np.pi * (z[None] / L - t[:, None] / T))
+    eps = 0.05 * np.where(t[:, None] < 30 * T, short, long)
+    st = fig5.settling(eps, t, T, L, 1.0)
+    assert abs(st["sizes"][0] - 1.0) < 0.1
+    assert abs(st["sizes"][-1] - 3.0) < 0.3
+    assert 30 < st["settled_periods"] <= 41
+    # a pattern that never changes is stable from the first window
+    st = fig5.settling(0.05 * long, t, T, L, 1.0)
+    assert st["settled_periods"] == 10.0
