@@ -205,11 +205,9 @@ def plot(data: dict, out: Path) -> list[Path]:
         f"finite differences, {p['points_per_lambda']} points per λ_lin",
         fontsize=10,
     )
-    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
-    for path in paths:
-        fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return paths
+    from stability.figure_io import save_png_and_pdf
+
+    return save_png_and_pdf(fig, out.with_suffix(".png"), dpi=150)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -279,11 +279,9 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
         f"{t_end:.0f} periods, {nu['method']} n = {nu['n']}",
         fontsize=11,
     )
-    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
-    for path in paths:
-        fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return paths
+    from stability.figure_io import save_png_and_pdf
+
+    return save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
 
 
 def main(argv: list[str] | None = None) -> int:

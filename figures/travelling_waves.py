@@ -145,11 +145,9 @@ def plot(data: dict, out: Path) -> list[Path]:
             b.annotate(str(rec["critical_modes"]), (1e3 * mi, r), fontsize=7)
         b.set_xlabel("μ [mPa s]")
         b.set_ylabel("n = L_lim / λ_lin (critical modes)")
-    paths = [out, out.with_suffix(".pdf")]
-    for p in paths:
-        fig.savefig(p, dpi=150)
-    plt.close(fig)
-    return paths
+    from stability.figure_io import save_png_and_pdf
+
+    return save_png_and_pdf(fig, out)
 
 
 def main(argv: list[str] | None = None) -> int:

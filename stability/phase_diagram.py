@@ -317,16 +317,9 @@ def plot(diagram: PhaseDiagram, path: str | Path) -> list[Path]:
     line_handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + line_handles, loc="upper left", fontsize=8, framealpha=0.92)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    other = path.with_suffix(".pdf" if path.suffix.lower() != ".pdf" else ".png")
-    written = []
-    for target in (path, other):
-        # No creation date in the PDF, so that regenerating an unchanged figure changes no byte.
-        meta = {"CreationDate": None} if target.suffix.lower() == ".pdf" else {}
-        fig.savefig(target, dpi=150, metadata=meta)
-        written.append(target)
-    plt.close(fig)
-    return written
+    from .figure_io import save_png_and_pdf
+
+    return save_png_and_pdf(fig, path)
 
 
 def phase_diagram(
