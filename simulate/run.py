@@ -36,7 +36,7 @@ from .rhs import RightHandSide, fields
 from .stepper import integrate
 from .terms import assemble
 
-__all__ = ["SOLVERS", "RunResult", "run", "build_solver", "RunFailed"]
+__all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
 
 
 def _spectral(scene, n: int, k_cut: float):
@@ -228,6 +228,18 @@ def _interpolate(y: np.ndarray, n_new: int, spectral: bool, periodic: bool) -> n
     )
 
 
+def batch_key(scene) -> str:
+    """What must be equal for scenes to be integrated as one batch.
+
+    Everything but the ``[initial]`` section: the members of a batch share the
+    solver, the tube (and its growth) and the save times, and differ only in
+    their initial states (seeds, noise, modes).
+    """
+    data = scene.to_dict()
+    data.pop("initial", None)
+    return json.dumps(data, sort_keys=True, default=str)
+
+
 def run(scene, *, progress: bool = False) -> RunResult:
     """Integrate ``scene`` and return its :class:`RunResult`.
 
@@ -236,6 +248,38 @@ def run(scene, *, progress: bool = False) -> RunResult:
     RunFailed
         If the run stopped early (the result up to that time is attached).
     """
+    (result,) = run_many([scene], progress=progress)
+    if result.status != "ok":
+        raise RunFailed(result.message, result)
+    return result
+
+
+def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
+    """Integrate scenes that differ only in ``[initial]`` as one batch.
+
+    The stepper advances all members as one array (one right-hand-side call
+    per stage for the batch), each with its own step size and error control,
+    so every member meets its tolerance; a member that fails leaves the batch
+    and its result (``status == "failed"``) holds what it had computed.
+
+    In each result's ``work``, ``steps`` and ``rejected`` are the member's own;
+    ``nfev`` (right-hand-side calls) and ``wall_s`` are the batch's, shared by
+    ``batch_size`` members.
+
+    Raises
+    ------
+    ValueError
+        If the scenes differ in more than ``[initial]`` (see :func:`batch_key`).
+    InitialStateError
+        If a member's initial state is invalid (nothing is run).
+    """
+    scenes = list(scenes)
+    if not scenes:
+        return []
+    if len({batch_key(sc) for sc in scenes}) > 1:
+        raise ValueError("run_many: the scenes differ in more than [initial]")
+    scene = scenes[0]
+    M = len(scenes)
     nu, tube = scene.numerics, scene.tube
     L0 = tube.length_m
     growth = scene.growth
@@ -265,16 +309,20 @@ def run(scene, *, progress: bool = False) -> RunResult:
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=float(t_save[-1]), unit="s", desc=scene.name, leave=False)
+        desc = scene.name if M == 1 else f"{scene.name} x{M}"
+        bar = tqdm(total=float(t_save[-1]), unit="s", desc=desc, leave=False)
 
     def report(tmin):
         if bar is not None:
             bar.update(tmin - bar.n)
 
-    frames: list[np.ndarray] = []
-    times: list[float] = []
-    status, message = "ok", ""
-    work = {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0}
+    frames: list[list[np.ndarray]] = [[] for _ in range(M)]
+    times: list[list[float]] = [[] for _ in range(M)]
+    status, message = ["ok"] * M, [""] * M
+    work = [
+        {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "batch_size": M} for _ in range(M)
+    ]
+    live = list(range(M))  # members still running, in the order of ``y``
     y = None
     grid = rhs = None
     spectral = nu.method == "spectral"
@@ -283,7 +331,9 @@ def run(scene, *, progress: bool = False) -> RunResult:
         grid, rhs = build_solver(scene, n)
         t0 = bounds[seg]
         if y is None:
-            y = initial_state(scene.initial, tube.boundary, grid, L0, rhs)
+            y = np.concatenate(
+                [initial_state(sc.initial, tube.boundary, grid, L0, rhs) for sc in scenes]
+            )
         else:
             y = _interpolate(y, n, spectral, periodic)
         inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
@@ -305,28 +355,42 @@ def run(scene, *, progress: bool = False) -> RunResult:
             check=_check(grid, length),
             progress=report,
         )
-        work["steps"] += int(res.stats.steps[0])
-        work["rejected"] += int(res.stats.rejected[0])
-        work["nfev"] += int(res.stats.nfev)
-        work["wall_s"] += res.stats.wall_s
-        saved = int(res.saved[0])
-        keep = np.isin(seg_t[:saved], t_save)
-        if seg == 0:
-            keep[0] = True
-        else:
-            keep[0] = False
-        for j in np.flatnonzero(keep):
-            frames.append(res.y[0, j])
-            times.append(seg_t[j])
-        if res.status[0] != "ok":
-            status, message = "failed", res.message[0]
+        survivors = []
+        for row, i in enumerate(live):
+            work[i]["steps"] += int(res.stats.steps[row])
+            work[i]["rejected"] += int(res.stats.rejected[row])
+            work[i]["nfev"] += int(res.stats.nfev)
+            work[i]["wall_s"] += res.stats.wall_s
+            saved = int(res.saved[row])
+            keep = np.isin(seg_t[:saved], t_save)
+            keep[0] = seg == 0
+            for j in np.flatnonzero(keep):
+                frames[i].append(res.y[row, j])
+                times[i].append(seg_t[j])
+            if res.status[row] != "ok":
+                status[i], message[i] = "failed", res.message[row]
+            else:
+                survivors.append((row, saved))
+        live = [live[row] for row, _ in survivors]
+        if not live:
             break
-        y = res.y[0, saved - 1 : saved]
+        y = np.stack([res.y[row, saved - 1] for row, saved in survivors])
     if bar is not None:
         bar.close()
-    work["cg_iterations"] = int(getattr(grid, "iterations", 0))
+    cg = int(getattr(grid, "iterations", 0))
+    results = []
+    for i, sc in enumerate(scenes):
+        work[i]["cg_iterations"] = cg
+        results.append(
+            _result(sc, grid, rhs, length, frames[i], times[i], status[i], message[i], work[i])
+        )
+    return results
 
-    # Everything on the final grid; fluxes from the saved states.
+
+def _result(scene, grid, rhs, length, frames, times, status, message, work) -> RunResult:
+    """One member's :class:`RunResult`: everything on the final grid, fluxes from the saves."""
+    spectral = scene.numerics.method == "spectral"
+    periodic = scene.tube.boundary == "periodic"
     N = grid.size
     stack = np.stack(
         [_interpolate(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames]
@@ -338,7 +402,7 @@ def run(scene, *, progress: bool = False) -> RunResult:
     )
     Q *= math.pi * scene.parameters.a**2
     eps, g = fields(stack)
-    result = RunResult(
+    return RunResult(
         scene=scene,
         t=t,
         z=grid.nodes(Ls[-1:])[0],
@@ -350,9 +414,6 @@ def run(scene, *, progress: bool = False) -> RunResult:
         message=message,
         work=work,
     )
-    if status != "ok":
-        raise RunFailed(message, result)
-    return result
 
 
 def _node_flux(rhs, grid, t, y, L):
