@@ -34,10 +34,12 @@ function here accepts complex states, so the complex step through the whole
 tendency (:func:`complex_step_jacobian`, :func:`length_derivative`) gives an
 independent exact Jacobian for the tests.
 
-The moving frame: :func:`moving_frame_jacobian` is :math:`J+cD` on the kept
-coefficients of a travelling wave and :func:`spectrum` its eigenvalues with the
-two neutral modes removed (see :mod:`simulate.travelling`);
-:func:`linear_travelling_mode` is the uniform state's travelling eigenmode.
+The same :func:`jacobian` acts on Bloch perturbations (``operators``): on
+:math:`\delta y(z+\ell)=e^{i\theta}\delta y(z)` of a state of period :math:`\ell`
+the pointwise factors are unchanged and every derivative, the elliptic
+operator and the projection become those of the shifted wavenumbers
+(:mod:`simulate.bloch`).  The moving frame (:math:`J+cD`, its spectrum without
+the neutral modes) is :mod:`simulate.moving_frame`.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, null_space
+from scipy.linalg import cho_factor, cho_solve
 
 from .terms import Terms
 
@@ -60,11 +62,9 @@ __all__ = [
     "length_derivative",
     "discretise_like",
     "transfer",
-    "moving_frame_jacobian",
-    "Stability",
-    "spectrum",
-    "mode_content",
-    "linear_travelling_mode",
+    "Operators",
+    "periodic_operators",
+    "basis_modes",
 ]
 
 _H = 1e-30  # complex step
@@ -91,6 +91,9 @@ class Discretisation:
         The full orthonormal real Fourier basis ``(n, n)`` (constant, ``cos, sin``
         of modes ``1 .. n/2-1``, Nyquist) and ``d/dz`` in it for unit length
         (``D1 = fourier @ K1 @ fourier.T``).
+    grid
+        The solver's grid (its ``mask`` rule builds the masks of tiled and
+        Bloch problems), or ``None``.
     """
 
     terms: Terms
@@ -101,6 +104,7 @@ class Discretisation:
     basis: np.ndarray
     fourier: np.ndarray
     K1: np.ndarray
+    grid: object = None
 
     @property
     def D(self) -> np.ndarray:
@@ -145,7 +149,7 @@ def discretise(terms: Terms, grid, L: float) -> Discretisation:
     fourier = np.concatenate([fourier, nyquist], axis=1)
     K1 = np.pad(K1, ((0, 1), (0, 1)))
     basis, _ = _real_fourier(n, modes)
-    return Discretisation(terms, n, float(L), modes, D1, basis, fourier, K1)
+    return Discretisation(terms, n, float(L), modes, D1, basis, fourier, K1, grid)
 
 
 def _real_fourier(n: int, modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,11 +189,36 @@ def _elliptic(disc: Discretisation, L, c, m):
     return Lh, Phi, K
 
 
-def _solver(Lh):
-    if np.iscomplexobj(Lh):
+def _solver(Lh, hermitian: bool = False):
+    """Solve with ``Lh``: Cholesky when real (or complex Hermitian, for Bloch
+    operators), LU for the complex-symmetric matrices of complex steps."""
+    if np.iscomplexobj(Lh) and not hermitian:
         return lambda b: np.linalg.solve(Lh, b)
     chol = cho_factor(Lh)
     return lambda b: cho_solve(chol, b)
+
+
+@dataclass(frozen=True)
+class Operators:
+    """The linear operators of the space a Jacobian acts on.
+
+    ``Phi`` ``(n, n)`` a unitary basis of grid functions (real for periodic
+    perturbations, complex for Bloch ones), ``K`` ``d/dz`` in it (so the grid
+    derivative is ``D = Phi K Phi^H``), ``projector`` the solver's mask on
+    grid functions.  ``hermitian`` says the elliptic operator formed in it is
+    complex Hermitian (Bloch) rather than real.
+    """
+
+    Phi: np.ndarray
+    K: np.ndarray
+    D: np.ndarray
+    projector: np.ndarray
+    hermitian: bool = False
+
+
+def periodic_operators(disc: Discretisation) -> Operators:
+    """The operators of periodic perturbations of ``disc`` (real Fourier basis)."""
+    return Operators(disc.fourier, disc.K1 / disc.L, disc.D, disc.projector)
 
 
 def _stress_gradient(disc, L, P, m, c):
@@ -233,10 +262,14 @@ def flux(disc: Discretisation, Y: np.ndarray) -> np.ndarray:
     return -m * _stress_gradient(disc, disc.L, P, m, c)[1]
 
 
-def jacobian(disc: Discretisation, Y: np.ndarray) -> np.ndarray:
+def jacobian(disc: Discretisation, Y: np.ndarray, operators: Operators | None = None) -> np.ndarray:
     """The exact Jacobian ``d tendency / dY`` at a real state ``Y``, shape ``(2n, 2n)``.
 
-    Rows and columns are ordered ``(A_0..A_{n-1}, g_0..g_{n-1})``.
+    Rows and columns are ordered ``(A_0..A_{n-1}, g_0..g_{n-1})``.  With
+    ``operators`` (default: :func:`periodic_operators`) the derivatives, the
+    elliptic operator and the projection acting on the perturbation are
+    those given, the state's own those of ``disc``: Bloch perturbations of a
+    periodic state (:mod:`simulate.bloch`) give a complex Jacobian.
     """
     T, D = disc.terms, disc.D
     A, g = Y[0], Y[1]
@@ -251,16 +284,22 @@ def jacobian(disc: Discretisation, Y: np.ndarray) -> np.ndarray:
     sh = solve(Phi.T @ (c * P))
     sigma, s_z = Phi @ sh, Phi @ (K @ sh)
     q = -m * s_z
+    ops = periodic_operators(disc) if operators is None else operators
+    Pp, Kp, Dp = ops.Phi, ops.K, ops.D  # acting on the perturbation
+    if operators is not None:
+        Lp = Pp.conj().T @ (c[:, None] * Pp) + Kp.conj().T @ (Pp.conj().T @ (m[:, None] * Pp)) @ Kp
+        solve = _solver(Lp, ops.hermitian)
+    PpH = Pp.conj().T
     # elliptic solve, d sigma = Lop^-1 (d(cP) - dLop sigma), in the Fourier basis
-    # (Phi^T D = K Phi^T); only d sigma / dz is needed
-    rhs_A = Phi.T * ((c_e * (P - sigma) + c * P_e) * de)[None, :] + K @ (
-        Phi.T * (m_e * s_z * de)[None, :]
+    # (Phi^H D = K Phi^H); only d sigma / dz is needed
+    rhs_A = PpH * ((c_e * (P - sigma) + c * P_e) * de)[None, :] + Kp @ (
+        PpH * (m_e * s_z * de)[None, :]
     )
-    sz_A = Phi @ (K @ solve(rhs_A))
-    sz_g = Phi @ (K @ solve(Phi.T * (c * P_g)[None, :]))
+    sz_A = Pp @ (Kp @ solve(rhs_A))
+    sz_g = Pp @ (Kp @ solve(PpH * (c * P_g)[None, :]))
     q_A = -np.diag(m_e * de * s_z) - m[:, None] * sz_A
     q_g = -m[:, None] * sz_g
-    J_AA, J_Ag = -D @ q_A, -D @ q_g
+    J_AA, J_Ag = -Dp @ q_A, -Dp @ q_g
 
     R_A = _dx(T.reaction, (eps, g), 0) * de
     R_g = _dx(T.reaction, (eps, g), 1)
@@ -283,12 +322,12 @@ def jacobian(disc: Discretisation, Y: np.ndarray) -> np.ndarray:
             F_A -= (
                 (Dis_v * A * ct_z)[:, None] * v2_A
                 + np.diag(Dis * ct_z)
-                + (Dis * A)[:, None] * (D * ct_A[None, :])
+                + (Dis * A)[:, None] * (Dp * ct_A[None, :])
             )
-            F_g -= (Dis_v * A * ct_z)[:, None] * v2_g + (Dis * A)[:, None] * (D * ct_g[None, :])
-        J_gA = J_gA - D @ F_A
-        J_gg = J_gg - D @ F_g
-    Pi = disc.projector
+            F_g -= (Dis_v * A * ct_z)[:, None] * v2_g + (Dis * A)[:, None] * (Dp * ct_g[None, :])
+        J_gA = J_gA - Dp @ F_A
+        J_gg = J_gg - Dp @ F_g
+    Pi = ops.projector
     return np.block([[Pi @ J_AA, Pi @ J_Ag], [Pi @ J_gA, Pi @ J_gg]])
 
 
@@ -332,130 +371,3 @@ def transfer(coeffs: np.ndarray, old: Discretisation, new: Discretisation) -> np
             i = index[int(m)]
             out[:, 1 + 2 * j : 3 + 2 * j] = amp[:, 2 * i - 1 : 2 * i + 1]
     return out / _physical(new)
-
-
-# ----------------------------------------------------------------------
-# The moving frame: spectrum of a travelling wave, the uniform state's modes
-# ----------------------------------------------------------------------
-def moving_frame_jacobian(disc: Discretisation, coeffs: np.ndarray, c: float) -> np.ndarray:
-    """``J + c D`` on the kept coefficients ``(A, g)`` of a state, ``(2K, 2K)``."""
-    d, n = disc, disc.n
-    B = d.basis
-    J = jacobian(d, coeffs @ B.T)
-    top = np.block(
-        [[B.T @ J[:n, :n] @ B, B.T @ J[:n, n:] @ B], [B.T @ J[n:, :n] @ B, B.T @ J[n:, n:] @ B]]
-    )
-    return top + c * np.kron(np.eye(2), d.coefficient_derivative())
-
-
-@dataclass(frozen=True)
-class Stability:
-    """The spectrum of a wave in its moving frame, neutral modes removed.
-
-    ``eigenvalues`` [1/s] sorted by decreasing real part; ``long_wave[i]``
-    says whether eigenvector ``i`` has most of its power at wavelengths of at
-    least ``long_wavelength_m`` (the lubrication limit, 10 a*, by default);
-    ``vectors`` are the eigenvectors ``index`` as complex fields
-    ``(m, 2, n)`` (``A``, ``g``) on the grid: the leading few of each class.
-    ``volume_row`` and ``translation_residual`` are the sizes (relative to the
-    matrix norm) of the mean-``A`` row and of ``(J + cD) DY / |DY|``, which
-    vanish when the two neutral modes are exact.
-    """
-
-    eigenvalues: np.ndarray
-    long_wave: np.ndarray
-    vectors: np.ndarray
-    index: np.ndarray
-    volume_row: float
-    translation_residual: float
-    long_wavelength_m: float
-
-    @property
-    def leading(self) -> complex:
-        """The leading eigenvalue over all kept modes."""
-        return complex(self.eigenvalues[0])
-
-    @property
-    def leading_long(self) -> complex:
-        """The leading eigenvalue among long-wave eigenvectors."""
-        i = np.flatnonzero(self.long_wave)
-        return complex(self.eigenvalues[i[0]]) if i.size else complex(-np.inf)
-
-    def vector(self, i: int) -> np.ndarray:
-        """Eigenvector ``i`` (an index into ``eigenvalues``) as fields ``(2, n)``."""
-        return self.vectors[list(self.index).index(i)]
-
-
-def spectrum(
-    disc: Discretisation,
-    coeffs: np.ndarray,
-    c: float,
-    *,
-    vectors: int = 4,
-    long_wavelength_m: float | None = None,
-) -> Stability:
-    """Eigenvalues of the moving-frame linearisation at the wave ``(coeffs, c)``
-    with the volume and translation modes removed, each eigenvector classed
-    long- or short-wave; the fields of the ``vectors`` leading ones of each class."""
-    d = disc
-    K = d.size
-    lw = 10 * d.terms.params.a if long_wavelength_m is None else long_wavelength_m
-    Jm = moving_frame_jacobian(disc, coeffs, c)
-    norm = np.linalg.norm(Jm, 1)
-    volume_row = float(np.abs(Jm[0]).max() / norm)
-    Jr = Jm[1:, 1:]  # the mean-A row is zero: its column leaves the spectrum
-    u = np.delete((d.coefficient_derivative() @ coeffs.T).T.ravel(), 0)  # keeps the mean
-    u /= np.linalg.norm(u)
-    translation = float(np.linalg.norm(Jr @ u) / norm)
-    W = null_space(u[None, :])
-    s, y = np.linalg.eig(W.T @ Jr @ W)
-    order = np.argsort(-s.real, kind="stable")
-    s, full = s[order], np.insert(W @ y[:, order], 0, 0.0, axis=0)  # (2K, m) coefficients
-    power = np.abs(full.reshape(2, K, -1)) ** 2
-    power = power / power.sum(axis=1, keepdims=True)  # each field to unit norm
-    power = power.sum(axis=0)
-    long = np.abs(d.wavenumbers()) <= 2 * math.pi / lw
-    long_wave = power[long & (d.wavenumbers() > 0)].sum(axis=0) > 0.5 * power[1:].sum(axis=0)
-    pick = np.concatenate(
-        [np.flatnonzero(long_wave)[:vectors], np.flatnonzero(~long_wave)[:vectors]]
-    )
-    pick = np.unique(np.concatenate([pick, np.arange(min(vectors, s.size))]))
-    fields = full[:, pick].T.reshape(-1, 2, K) @ d.basis.T
-    return Stability(s, long_wave, fields, pick, volume_row, translation, lw)
-
-
-def mode_content(field: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed mode numbers and power fractions of complex fields ``(..., n)``.
-
-    The power is summed over the leading axes (``A`` and ``g``, each scaled to
-    unit norm); modes are ordered by decreasing power.
-    """
-    f = np.asarray(field, dtype=complex).reshape(-1, field.shape[-1])
-    f = f / np.linalg.norm(f, axis=-1, keepdims=True)
-    power = (np.abs(np.fft.fft(f, axis=-1)) ** 2).sum(axis=0)
-    power[0] = 0.0  # a perturbation's mean is not a wave
-    m = np.fft.fftfreq(f.shape[-1], d=1.0 / f.shape[-1]).astype(int)
-    order = np.argsort(-power, kind="stable")
-    return m[order], power[order] / power.sum()
-
-
-def linear_travelling_mode(
-    disc: Discretisation, m: int = 1, direction: int = 1
-) -> tuple[np.ndarray, complex]:
-    """The linear eigenmode ``(A, g)`` ``(2, n)`` of mode ``m`` of the uniform
-    state that travels towards ``+z`` (``direction = 1``) or ``-z``, with its
-    eigenvalue ``s``; ``A`` has unit cosine amplitude at ``z = 0``."""
-    n = disc.n
-    J = jacobian(disc, np.ones((2, n)))
-    e = np.exp(2j * math.pi * m * np.arange(n) / n)
-    M = np.array(
-        [
-            [np.vdot(e, J[i * n : (i + 1) * n, j * n : (j + 1) * n] @ e) / n for j in range(2)]
-            for i in range(2)
-        ]
-    )
-    s, v = np.linalg.eig(M)
-    # e^{i k z + s t} moves towards +z when Im s < 0
-    i = int(np.argmin(direction * s.imag))
-    v = v[:, i] / v[0, i]
-    return np.real(v[:, None] * e[None, :]), complex(s[i])

@@ -41,18 +41,15 @@ import numpy as np
 
 from .jacobian import (
     Discretisation,
-    Stability,
     discretise,
     discretise_like,
     flux,
     jacobian,
     length_derivative,
-    linear_travelling_mode,
-    mode_content,
-    spectrum,
     tendency,
     transfer,
 )
+from .moving_frame import Stability, linear_travelling_mode, mode_content, spectrum
 
 __all__ = [
     "Wave",

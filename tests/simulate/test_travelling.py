@@ -17,14 +17,8 @@ import numpy as np
 import pytest
 
 from simulate.continuation import Options, continue_branch, discretisation, linear_neutral_length
-from simulate.jacobian import (
-    complex_step_jacobian,
-    jacobian,
-    length_derivative,
-    linear_travelling_mode,
-    moving_frame_jacobian,
-    tendency,
-)
+from simulate.jacobian import complex_step_jacobian, jacobian, length_derivative, tendency
+from simulate.moving_frame import linear_travelling_mode, moving_frame_jacobian
 from simulate.run import build_solver
 from simulate.scene import load_scene
 from simulate.stepper import integrate
