@@ -18,7 +18,7 @@ those units.  Example (Fig 2B)::
     simulate sweep fig2_periodic --vary tube.length=0.5:4:15 -o runs/fig2b
 
 Storage, resuming, failures, the progress bar and the exit status are those of
-:mod:`simulate.ensemble` (the same :func:`~simulate.ensemble.run_batch`); files
+:mod:`simulate.ensemble` (the same :func:`~simulate.jobs.run_batch`); files
 are ``point-0003-seed-00000.npz`` and each index entry carries its ``values``.
 A ``DIR`` made by a different grid is refused.
 """
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .ensemble import (
+from .ensemble import (  # the shared command-line parts
     Batch,
     EnsembleError,
     Job,
@@ -144,12 +144,15 @@ def run_sweep(
     overrides: Sequence[str] = (),
     workers: int | None = None,
     scheduler: str | None = None,
+    members: int | None = None,
     progress: bool = True,
 ) -> list[dict]:
     """Run a sweep into ``out_dir`` (see :func:`sweep_batch` and
     :func:`simulate.ensemble.run_ensemble`); returns the index entries."""
     batch = sweep_batch(scene, vary, seeds=seeds, overrides=overrides)
-    return run_batch(batch, out_dir, workers=workers, scheduler=scheduler, progress=progress)
+    return run_batch(
+        batch, out_dir, workers=workers, scheduler=scheduler, members=members, progress=progress
+    )
 
 
 def _is_int(text: str) -> bool:

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from simulate import ensemble
+from simulate import jobs
 from simulate.ensemble import EnsembleError, run_ensemble
 from simulate.run import run
 from simulate.scene import load_scene
@@ -97,9 +97,10 @@ def test_resume_runs_only_what_is_missing(tmp_path):
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_an_interrupted_ensemble_loses_nothing(tmp_path):
-    # Ctrl-C (SIGINT to the process group) once a run is stored, then the same command again.
+    # Ctrl-C (SIGINT to the process group) once a batch of two runs is stored, then
+    # the same command again: what an interruption loses is the batch in flight.
     args = [sys.executable, "-m", "simulate.cli", "ensemble", "fig3", "--seeds", "4", "-o", "out"]
-    args += ["--set", "run.periods=6", "--workers", "1", "--quiet"]
+    args += ["--set", "run.periods=6", "--workers", "1", "--members", "2", "--quiet"]
     out = tmp_path / "out"
     p = subprocess.Popen(
         args, cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True
@@ -113,7 +114,7 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     err = p.communicate(timeout=30)[1]
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
     stored = {e["run"] for e in index(out)["runs"]}
-    assert "seed-00000" in stored and len(stored) < 4
+    assert {"seed-00000", "seed-00001"} <= stored and len(stored) < 4
     before = stamps(out)
     r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -151,12 +152,19 @@ def test_a_failed_run_is_recorded_and_the_others_complete(tmp_path):
 
 
 def test_an_unexpected_exception_fails_that_run_only(tmp_path, monkeypatch):
+    # The batch of three raises as a whole; its runs are then made one by one.
     def flaky(scene, **kwargs):
         if scene.initial.seed == 1:
             raise ZeroDivisionError("boom\nsecond line")
         return run(scene, **kwargs)
 
-    monkeypatch.setattr(ensemble, "run", flaky)
+    def flaky_many(scenes, **kwargs):
+        for scene in scenes:
+            flaky(scene)
+        raise AssertionError("not reached")
+
+    monkeypatch.setattr(jobs, "run", flaky)
+    monkeypatch.setattr(jobs, "run_many", flaky_many)
     entries = run_ensemble("mode", range(3), tmp_path, overrides=SHORT, workers=0, progress=False)
     assert [e["status"] for e in entries] == ["ok", "failed", "ok"]
     assert entries[1]["message"] == "ZeroDivisionError: boom second line"
