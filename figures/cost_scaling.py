@@ -1,0 +1,404 @@
+r"""How the cost of one period grows with n and with the tube length (issue 5 §4).
+
+What it shows
+    The cost of one linear period, split into its two factors: right-hand-side
+    (RHS) calls per period (accepted steps x stages + rejected ones) and the
+    wall time of one RHS call, against
+
+    * the number of points n at fixed physics (the Fig 3 tube, periodic,
+      L = 2 λ_lin), for the spectral and finite-volume solvers, with the default
+      regularisation (``cutoff``: the short-wave band is removed) and without it
+      (``resolve``);
+    * the tube length L = 1 to 16 λ_lin at the Fig 3 resolution, 64 points per
+      λ_lin (n = 64 L / λ_lin), ``cutoff``.
+
+    Each point is run at two tolerances, ``rtol`` = 1e-4 and 1e-6 (``atol`` =
+    1e-3 ``rtol``).  Where the step is set by accuracy, dopri5 takes about
+    100^(1/5) = 2.5 times more steps at the tighter one; where it is set by
+    stability, the controller's step is the same at both (the ratio is near 1):
+    the point is marked "stability-limited" when the ratio is below 1.3.
+
+    Runs: 2 periods from noise of standard deviation 0.03 (about the saturated
+    amplitude, so the step sizes are those of a saturated pattern; a check
+    against 60 periods of the Fig 3 scene is in ``docs/work_precision.md``),
+    6 noise modes per λ_lin (n = 32 holds 12), seed 0, one save at the end.  Median of
+    ``--repeat`` (3) runs of :func:`simulate.run.run`.  Exponents are fitted
+    (least squares in log-log) over the upper half of each sweep, n >= 256
+    (L >= 4 λ_lin), where the per-call overhead no longer dominates.
+
+Command
+    ``python figures/cost_scaling.py`` writes ``cost_scaling.json`` and
+    ``cost_scaling.png``/``.pdf`` beside this script and prints the fitted
+    exponents; ``--plot-only`` redraws from the JSON; ``--quick`` (small n,
+    1 repeat) checks the plumbing for the tests.
+
+Runtime
+    Full: ``total_wall_s`` in the JSON (a few minutes on the shared 2-core
+    machine); ``--quick``: about 10 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+RTOLS = (1e-4, 1e-6)
+#: steps(rtol 1e-6) / steps(rtol 1e-4) below this: the step is set by stability
+STABILITY_RATIO = 1.3
+
+
+def protocol(quick: bool) -> dict:
+    """The sweeps; ``quick`` for the tests."""
+    if quick:
+        return {
+            "repeat": 1,
+            "periods": 1,
+            "n": {
+                ("spectral", "cutoff"): [32, 64, 128],
+                ("fd", "cutoff"): [32, 64, 128],
+                ("fd", "resolve"): [128, 512],
+            },
+            "lengths": {"spectral": [1, 2], "fd": [1, 2]},
+            "fit_from_n": 64,
+            "fit_from_length": 1,
+        }
+    return {
+        "repeat": 3,
+        "periods": 2,
+        "n": {
+            ("spectral", "cutoff"): [32, 64, 128, 256, 512, 1024, 2048, 4096],
+            ("fd", "cutoff"): [32, 64, 128, 256, 512, 1024, 2048, 4096],
+            ("spectral", "resolve"): [32, 64, 128, 256, 512],
+            ("fd", "resolve"): [32, 64, 128, 256, 512, 1024],
+        },
+        "lengths": {"spectral": [1, 2, 4, 8, 16], "fd": [1, 2, 4, 8, 16]},
+        "fit_from_n": 256,
+        "fit_from_length": 4,
+    }
+
+
+def measure(method: str, reg: str, n: int, length: float, rtol: float, proto: dict) -> dict:
+    """Median wall time and work of ``proto['periods']`` periods (``length`` in λ_lin)."""
+    from simulate.run import RunFailed, run
+    from simulate.scene import load_scene
+
+    T = load_scene("fig3").period_s
+    t_end = proto["periods"] * T
+    sc = load_scene(
+        "fig3",
+        [
+            f'numerics.method="{method}"',
+            f'numerics.regularisation="{reg}"',
+            f"numerics.n={n}",
+            f"numerics.rtol={rtol!r}",
+            f"numerics.atol={1e-3 * rtol!r}",
+            f"tube.length={length!r}",
+            "initial.noise=0.03",
+            f"initial.noise_modes={max(1, round(6 * length))}",
+            "initial.seed=0",
+            f"run.t_end_s={t_end!r}",
+            f"run.save_every_s={t_end!r}",
+        ],
+    )
+    walls, work, status = [], {}, "ok"
+    for _ in range(proto["repeat"]):
+        start = time.perf_counter()
+        try:
+            work = run(sc).work
+        except RunFailed as exc:
+            work, status = exc.result.work, f"failed: {exc}"
+        walls.append(time.perf_counter() - start)
+    wall = statistics.median(walls)
+    P = proto["periods"]
+    return {
+        "method": method,
+        "regularisation": reg,
+        "n": n,
+        "length_over_lambda_lin": length,
+        "rtol": rtol,
+        "status": status,
+        "wall_s": wall,
+        "walls_s": walls,
+        "steps": work["steps"],
+        "rejected": work["rejected"],
+        "nfev": work["nfev"],
+        "wall_per_period_s": wall / P,
+        "steps_per_period": work["steps"] / P,
+        "rejected_per_period": work["rejected"] / P,
+        "nfev_per_period": work["nfev"] / P,
+        "wall_per_rhs_s": wall / work["nfev"],
+    }
+
+
+def simulate_all(proto: dict, progress: bool) -> dict:
+    from tqdm import tqdm
+
+    from simulate.provenance import machine
+
+    jobs = [
+        ("n", m, reg, n, 2.0, r) for (m, reg), ns in proto["n"].items() for n in ns for r in RTOLS
+    ]
+    jobs += [
+        ("length", m, "cutoff", 64 * L, float(L), r)
+        for m, Ls in proto["lengths"].items()
+        for L in Ls
+        for r in RTOLS
+    ]
+    start = time.perf_counter()
+    data = {"machine_start": machine(), "simulate_commit": _commit(), "records": []}
+    data["protocol"] = {k: v for k, v in proto.items() if k != "n"} | {
+        "n": {f"{m} {reg}": ns for (m, reg), ns in proto["n"].items()},
+        "rtols": RTOLS,
+        "initial": "noise 0.03, 6 modes per lambda_lin, seed 0",
+    }
+    for sweep, m, reg, n, L, r in tqdm(jobs, unit="point", disable=not progress):
+        data["records"].append({"sweep": sweep} | measure(m, reg, n, L, r, proto))
+    data["total_wall_s"] = time.perf_counter() - start
+    data["machine_end"] = machine()
+    data["fits"] = fits(data)
+    return data
+
+
+def _series(data: dict, sweep: str, method: str, reg: str, rtol: float) -> list[dict]:
+    rs = [
+        r
+        for r in data["records"]
+        if r["sweep"] == sweep
+        and r["method"] == method
+        and r["regularisation"] == reg
+        and r["rtol"] == rtol
+        and r["status"] == "ok"
+    ]
+    key = "n" if sweep == "n" else "length_over_lambda_lin"
+    return sorted(rs, key=lambda r: r[key])
+
+
+def _slope(x, y) -> float | None:
+    if len(x) < 2:
+        return None
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def fits(data: dict) -> list[dict]:
+    """Fitted exponents of wall/period, RHS cost and RHS calls/period over the upper sweep."""
+    proto = data["protocol"]
+    out = []
+    for sweep, key, lo in (
+        ("n", "n", proto["fit_from_n"]),
+        ("length", "length_over_lambda_lin", proto["fit_from_length"]),
+    ):
+        combos = {
+            (r["method"], r["regularisation"]) for r in data["records"] if r["sweep"] == sweep
+        }
+        for m, reg in sorted(combos):
+            for rtol in RTOLS:
+                rs = [r for r in _series(data, sweep, m, reg, rtol) if r[key] >= lo]
+                x = [r[key] for r in rs]
+                out.append(
+                    {
+                        "sweep": sweep,
+                        "method": m,
+                        "regularisation": reg,
+                        "rtol": rtol,
+                        "range": [min(x), max(x)] if x else None,
+                        "wall_per_period": _slope(x, [r["wall_per_period_s"] for r in rs]),
+                        "wall_per_rhs": _slope(x, [r["wall_per_rhs_s"] for r in rs]),
+                        "nfev_per_period": _slope(x, [r["nfev_per_period"] for r in rs]),
+                    }
+                )
+    return out
+
+
+def stability_limited(data: dict) -> list[dict]:
+    """Per point: steps at rtol 1e-6 over steps at 1e-4, and whether stability sets the step."""
+    out = []
+    for sweep in ("n", "length"):
+        combos = {
+            (r["method"], r["regularisation"]) for r in data["records"] if r["sweep"] == sweep
+        }
+        for m, reg in sorted(combos):
+            loose = _series(data, sweep, m, reg, RTOLS[0])
+            tight = {
+                (r["n"], r["length_over_lambda_lin"]): r
+                for r in _series(data, sweep, m, reg, RTOLS[1])
+            }
+            for r in loose:
+                t = tight.get((r["n"], r["length_over_lambda_lin"]))
+                if t is None:
+                    continue
+                ratio = t["steps"] / r["steps"]
+                out.append(
+                    {
+                        "sweep": sweep,
+                        "method": m,
+                        "regularisation": reg,
+                        "n": r["n"],
+                        "length_over_lambda_lin": r["length_over_lambda_lin"],
+                        "steps_per_period": [r["steps_per_period"], t["steps_per_period"]],
+                        "rejected_per_period": [r["rejected_per_period"], t["rejected_per_period"]],
+                        "ratio": ratio,
+                        "stability_limited": ratio < STABILITY_RATIO,
+                    }
+                )
+    return out
+
+
+STYLE = {
+    ("spectral", "cutoff"): ("C0", "-"),
+    ("fd", "cutoff"): ("C1", "-"),
+    ("spectral", "resolve"): ("C0", "--"),
+    ("fd", "resolve"): ("C1", "--"),
+}
+
+
+def plot(data: dict, out: Path) -> list[Path]:
+    """Six panels: wall/period, RHS calls/period and wall/RHS against n and against L."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stability.figure_io import save_png_and_pdf
+
+    fig, axes = plt.subplots(2, 3, figsize=(16, 9), constrained_layout=True)
+    quantities = (
+        ("wall_per_period_s", "wall time per period [s]"),
+        ("nfev_per_period", "RHS calls per period"),
+        ("wall_per_rhs_s", "wall time per RHS call [s]"),
+    )
+    limited = {
+        (s["sweep"], s["method"], s["regularisation"], s["n"])
+        for s in stability_limited(data)
+        if s["stability_limited"]
+    }
+    for row, (sweep, key, xlabel) in enumerate(
+        (
+            ("n", "n", "n (L = 2 λ_lin)"),
+            ("length", "length_over_lambda_lin", "L / λ_lin (64 points per λ_lin)"),
+        )
+    ):
+        for col, (q, ylabel) in enumerate(quantities):
+            ax = axes[row, col]
+            for (m, reg), (colour, ls) in STYLE.items():
+                for rtol, marker in zip(RTOLS, ("o", "s"), strict=True):
+                    rs = _series(data, sweep, m, reg, rtol)
+                    if not rs:
+                        continue
+                    x = [r[key] for r in rs]
+                    ax.loglog(
+                        x,
+                        [r[q] for r in rs],
+                        marker=marker,
+                        ls=ls,
+                        color=colour,
+                        ms=4,
+                        mfc="none" if rtol == RTOLS[0] else colour,
+                        label=f"{m} {reg}, rtol {rtol:g}",
+                    )
+                    if q == "nfev_per_period":
+                        hit = [r for r in rs if (sweep, m, reg, r["n"]) in limited]
+                        ax.plot([r[key] for r in hit], [r[q] for r in hit], "x", color="k", ms=9)
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, which="major", alpha=0.3)
+            if row == 0 and col == 1:
+                ax.plot(
+                    [],
+                    [],
+                    "x",
+                    color="k",
+                    label="stability-limited (steps(1e-6)/steps(1e-4) < 1.3)",
+                )
+                ax.legend(fontsize=7)
+    m = data.get("machine_start", {})
+    fig.suptitle(
+        f"Cost of one period (2 periods from noise 0.03, median of {data['protocol']['repeat']}), "
+        f"commit {data.get('simulate_commit', {}).get('commit')} of simulate/, {m.get('cpu')}, "
+        f"load {m.get('loadavg')}",
+        fontsize=10,
+    )
+    return save_png_and_pdf(fig, out.with_suffix(".png"), dpi=110)
+
+
+def report(data: dict) -> str:
+    """The fitted exponents and the stability-limited points, as text."""
+    lines = ["fitted exponents (d log y / d log x over the upper sweep):"]
+    for f in data["fits"]:
+
+        def fmt(v):
+            return "  -  " if v is None else f"{v:5.2f}"
+
+        lines.append(
+            f"  {f['sweep']:6s} {f['method']:8s} {f['regularisation']:7s} rtol {f['rtol']:g}: "
+            f"wall/period {fmt(f['wall_per_period'])}  wall/RHS {fmt(f['wall_per_rhs'])}  "
+            f"RHS/period {fmt(f['nfev_per_period'])}  over {f['range']}"
+        )
+    lines.append("steps per period at rtol 1e-4 | 1e-6 (rejected), ratio:")
+    for s in stability_limited(data):
+        x = s["n"] if s["sweep"] == "n" else f"L={s['length_over_lambda_lin']:g}"
+        tag = "  stability-limited" if s["stability_limited"] else ""
+        lines.append(
+            f"  {s['method']:8s} {s['regularisation']:7s} {x!s:>6}: "
+            f"{s['steps_per_period'][0]:7.1f} ({s['rejected_per_period'][0]:.1f}) | "
+            f"{s['steps_per_period'][1]:7.1f} ({s['rejected_per_period'][1]:.1f})  "
+            f"{s['ratio']:.2f}{tag}"
+        )
+    return "\n".join(lines)
+
+
+def _commit() -> dict:
+    def git(*args):
+        return subprocess.run(
+            ["git", *args], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
+
+    return {
+        "commit": git("log", "-1", "--format=%h", "--", "simulate"),
+        "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Measure (unless ``--plot-only``), write the JSON, draw, print the exponents."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("-o", "--output", type=Path, default=HERE / "cost_scaling.png")
+    parser.add_argument("--quick", action="store_true", help="small n, 1 repeat")
+    parser.add_argument("--plot-only", action="store_true", help="redraw from the JSON")
+    parser.add_argument("--repeat", type=int, default=None, help="runs per point (3)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    if args.repeat is not None and args.repeat < 1:
+        parser.error(f"--repeat must be >= 1, got {args.repeat}")
+    path = args.output.with_suffix(".json")
+    if args.plot_only:
+        if not path.is_file():
+            print(f"error: no data at {path}; run without --plot-only first", file=sys.stderr)
+            return 2
+        data = json.loads(path.read_text())
+    else:
+        proto = protocol(args.quick)
+        if args.repeat:
+            proto["repeat"] = args.repeat
+        data = simulate_all(proto, not args.quiet)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=1) + "\n")
+    paths = plot(data, args.output)
+    print(report(data))
+    print(f"wrote {', '.join(map(str, paths))} and {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""The cost-scaling script: ``--quick`` runs end to end, and the step-size
+regimes it reports are the ones the numerics predict: with the cut-off the
+step is set by accuracy and does not depend on n; without it the fine grid's
+diffusive modes set a stability limit that no longer moves with rtol."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "cost_scaling.py"
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cs") / "cs.png"
+    argv = [sys.executable, str(SCRIPT), "--quick", "--quiet", "-o", str(out)]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    for suffix in (".png", ".pdf", ".json"):
+        assert out.with_suffix(suffix).stat().st_size > 0
+    assert "fitted exponents" in done.stdout
+    return json.loads(out.with_suffix(".json").read_text())
+
+
+def _load():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("figure_cost_scaling", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_all_points_ran(quick):
+    assert len(quick["records"]) == 2 * (3 + 3 + 2) + 2 * (2 + 2)
+    assert all(r["status"] == "ok" and r["wall_per_rhs_s"] > 0 for r in quick["records"])
+    assert {f["sweep"] for f in quick["fits"]} == {"n", "length"}
+
+
+def test_cutoff_steps_are_set_by_accuracy_and_independent_of_n(quick):
+    cs = _load()
+    for method in ("spectral", "fd"):
+        for rtol in cs.RTOLS:
+            calls = [r["nfev_per_period"] for r in cs._series(quick, "n", method, "cutoff", rtol)]
+            # the cut-off bounds the stiffness: the same work per period at every n
+            # (measured: identical)
+            assert max(calls) <= 1.15 * min(calls), (method, rtol, calls)
+    points = [s for s in cs.stability_limited(quick) if s["regularisation"] == "cutoff"]
+    # dopri5 accuracy-limited: ~100^(1/5) = 2.5 times the steps for 100x tighter rtol
+    # (measured 1.9-2.1; the first steps of the ramp-up dilute it)
+    assert points and all(1.6 < s["ratio"] < 3.2 for s in points), points
+
+
+def test_resolved_band_makes_fine_grids_stability_limited(quick):
+    cs = _load()
+    pts = {s["n"]: s for s in cs.stability_limited(quick) if s["regularisation"] == "resolve"}
+    assert not pts[128]["stability_limited"]
+    # n = 512 without the cut-off: D k^2 at the grid scale sets the step (measured ratio 1.09,
+    # 5.6 times the steps of n = 128 at rtol 1e-4)
+    assert pts[512]["stability_limited"]
+    assert pts[512]["steps_per_period"][0] > 3 * pts[128]["steps_per_period"][0]
