@@ -1,7 +1,7 @@
-r"""One time stepper for every solver: explicit embedded Runge--Kutta, batched.
+r"""One time stepper for every solver: explicit embedded Runge--Kutta, batched, dense output.
 
 Each member of a batch has its own time and step size: a step is attempted
-for all active members at once (one right-hand-side call per stage for the
+for all running members at once (one right-hand-side call per stage for the
 whole batch), accepted or rejected member by member with the usual
 error-per-unit-step norm
 
@@ -10,9 +10,23 @@ error-per-unit-step norm
     \mathrm{err}=\Big\|\frac{y_{n+1}-\hat y_{n+1}}
         {\mathrm{atol}+\mathrm{rtol}\max(|y_n|,|y_{n+1}|)}\Big\|_\mathrm{RMS},
 
-and the step adapted by a PI controller (Gustafsson; Hairer & Wanner, *Solving
-ODEs II*, IV.2).  Members that reach their final time or fail leave the batch
-without stopping the others.  With ``dt`` given the stepper takes fixed steps.
+and the step adapted by the PI controller of Hairer's DOPRI5 code
+(Hairer, Nørsett & Wanner, *Solving ODEs I*, II.4; Hairer & Wanner, *Solving
+ODEs II*, IV.2): :math:`h_{n+1}=h_n\,\mathrm{fac}`,
+:math:`\mathrm{fac}=0.9\,\mathrm{err}_n^{-1/q+0.75\beta}\,\mathrm{err}_{n-1}^{\beta}`,
+limited to [0.2, 10], never growing right after a rejection; the first step
+from Hairer's starting-step algorithm (*Solving ODEs I*, II.4, p. 169).
+
+Steps are not clipped to the save times: the saved states come from each
+pair's continuous extension (dense output) on the accepted step that covers
+them; only the last step is clipped to the final time, which is therefore hit
+exactly (growth segments in :mod:`simulate.run` rely on this).  Members that
+reach their final time or fail leave the batch without stopping the others.
+With ``dt`` given the stepper takes exactly fixed steps :math:`t_0+j\,dt`
+(the last one clipped to the final time), without error control; saves in
+between are interpolated in the same way, so a save that is not on the step
+grid has the interpolant's order (4 for ``dopri5``, 3 for ``bs32``), not the
+pair's.
 
 The problem is not stiff at the resolutions that resolve the model (the
 fastest decay rates, :math:`Dk^2` and :math:`m k^2/\eta`-limited relaxation,
@@ -20,12 +34,16 @@ are below :math:`1/\mathrm{s}` at the cut-off), so an explicit pair is the
 cheapest choice; at very fine grids the step becomes stability-limited and
 the controller shows it as a step size independent of ``rtol``.
 
-Tableaux (coefficients as data, with their source):
+Tableaux and continuous extensions (coefficients as data, with their source):
 
 * ``dopri5``: Dormand & Prince (1980), *J. Comput. Appl. Math.* 6, 19--26;
-  order 5 with an embedded order-4 error estimate, FSAL.
+  order 5 with an embedded order-4 error estimate, FSAL.  Dense output: the
+  order-4 continuous extension of Shampine (1986), *Math. Comp.* 46, 135--150,
+  in the form of Hairer, Nørsett & Wanner, *Solving ODEs I*, II.6 and their
+  code DOPRI5 (``CONTD5``, coefficients ``d``).
 * ``bs32``: Bogacki & Shampine (1989), *Appl. Math. Lett.* 2, 321--325;
-  order 3 with an embedded order-2 estimate, FSAL.
+  order 3 with an embedded order-2 estimate, FSAL.  Dense output: the cubic
+  Hermite interpolant of the end values and slopes (order 3).
 """
 
 from __future__ import annotations
@@ -36,12 +54,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Tableau", "TABLEAUX", "StepperStats", "integrate", "IntegrationResult"]
+__all__ = [
+    "Tableau",
+    "TABLEAUX",
+    "StepperStats",
+    "StepFailure",
+    "integrate",
+    "IntegrationResult",
+    "initial_step",
+]
 
 
 @dataclass(frozen=True)
 class Tableau:
-    """Butcher tableau of an explicit embedded pair (``b`` the propagated weights)."""
+    """Butcher tableau of an explicit embedded pair (``b`` the propagated weights).
+
+    ``dense`` holds the coefficients of the continuous extension (``None``:
+    cubic Hermite); ``beta`` is the PI controller's gain on the previous error.
+    """
 
     name: str
     order: int
@@ -50,6 +80,8 @@ class Tableau:
     b: tuple[float, ...]
     b_hat: tuple[float, ...]
     fsal: bool
+    dense: tuple[float, ...] | None = None
+    beta: float = 0.04
 
 
 TABLEAUX: dict[str, Tableau] = {
@@ -77,6 +109,17 @@ TABLEAUX: dict[str, Tableau] = {
             1 / 40,
         ),
         fsal=True,
+        # Shampine's continuous extension as in DOPRI5's CONTD5: d1..d7 (d2 = 0).
+        dense=(
+            -12715105075 / 11282082432,
+            0.0,
+            87487479700 / 32700410799,
+            -10690763975 / 1880347072,
+            701980252875 / 199316789632,
+            -1453857185 / 822651844,
+            69997945 / 29380423,
+        ),
+        beta=0.04,
     ),
     "bs32": Tableau(
         name="bs32",
@@ -86,8 +129,13 @@ TABLEAUX: dict[str, Tableau] = {
         b=(2 / 9, 1 / 3, 4 / 9, 0.0),
         b_hat=(7 / 24, 1 / 4, 1 / 3, 1 / 8),
         fsal=True,
+        dense=None,
+        beta=0.04,
     ),
 }
+
+# Step-size factor limits and safety factor of Hairer's DOPRI5.
+_SAFE, _FAC_MIN, _FAC_MAX = 0.9, 0.2, 10.0
 
 
 @dataclass
@@ -121,6 +169,63 @@ class StepFailure(Exception):
     """Raised by a ``check`` callback for members whose state is unphysical."""
 
 
+def _rms(x: np.ndarray) -> np.ndarray:
+    """Root mean square over all but the batch axis."""
+    flat = x.reshape(x.shape[0], -1)
+    return np.sqrt(np.einsum("ij,ij->i", flat, flat) / flat.shape[1])
+
+
+def _combine(coeffs, ks):
+    """``sum_j coeffs[j] * ks[j]`` over the nonzero coefficients, in one buffer."""
+    out = None
+    for cj, kj in zip(coeffs, ks, strict=False):
+        if cj == 0.0:
+            continue
+        if out is None:
+            out = cj * kj
+        else:
+            out += cj * kj
+    return out
+
+
+def _bcast(v: np.ndarray) -> np.ndarray:
+    return v[:, None, None]
+
+
+def initial_step(rhs, t0, y0, f0, length, order, rtol, atol, h_max):
+    """Hairer's starting step (*Solving ODEs I*, II.4, p. 169), per member.
+
+    Returns ``h`` of shape ``(M,)``; costs one right-hand-side call.
+    """
+    scale = atol + rtol * np.abs(y0)
+    d0, d1 = _rms(y0 / scale), _rms(f0 / scale)
+    h0 = np.where((d0 > 1e-5) & (d1 > 1e-5), 0.01 * d0 / np.where(d1 > 0, d1, 1.0), 1e-6)
+    h0 = np.minimum(h0, h_max)
+    y1 = y0 + _bcast(h0) * f0
+    f1 = rhs(t0 + h0, y1, length(t0 + h0))
+    d2 = _rms((f1 - f0) / scale) / h0
+    dmax = np.maximum(d1, d2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        h1 = np.where(
+            dmax > 1e-15, (0.01 / dmax) ** (1.0 / (order + 1)), np.maximum(1e-6, h0 * 1e-3)
+        )
+    h1 = np.where(np.isfinite(h1), h1, h0 * 1e-3)
+    return np.minimum(np.minimum(100 * h0, h1), h_max)
+
+
+def _dense(tab: Tableau, theta, h, y0, y1, ks, f1):
+    """The continuous extension at ``t0 + theta h`` (``theta``, ``h`` shape ``(M,)``)."""
+    th = _bcast(theta)
+    hb = _bcast(h)
+    dy = y1 - y0
+    if tab.dense is None:  # cubic Hermite on (y0, f0), (y1, f1)
+        return y0 + th * (dy + (th - 1) * ((1 - 2 * th) * dy + hb * ((th - 1) * ks[0] + th * f1)))
+    r3 = hb * ks[0] - dy
+    r4 = dy - hb * f1 - r3
+    r5 = hb * _combine(tab.dense, ks)
+    return y0 + th * (dy + (1 - th) * (r3 + th * (r4 + (1 - th) * r5)))
+
+
 def integrate(
     rhs: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
     y0: np.ndarray,
@@ -145,10 +250,14 @@ def integrate(
         ``L`` ``(M, 1)``.
     y0
         Initial states ``(M, 2, N)`` at ``t_save[0]``.
+    t_save
+        Increasing save times; the last is the final time.
     length
         Tube length at times ``t`` (shape ``(M,)`` -> ``(M, 1)``).
     dt
         Fixed step size (no error control) if given.
+    dt0
+        First step size; default: Hairer's starting-step estimate.
     check
         ``check(t, y) -> [None | reason]`` per member, called after every
         accepted step; a reason fails that member.
@@ -157,124 +266,175 @@ def integrate(
     """
     tab = TABLEAUX[method]
     a = [np.asarray(row) for row in tab.a]
-    b = np.asarray(tab.b)
-    e = np.asarray(tab.b) - np.asarray(tab.b_hat)
+    b = tab.b
+    e = tuple(bj - bh for bj, bh in zip(tab.b, tab.b_hat, strict=True))
     q = min(tab.order, len(tab.b_hat))  # error estimate of order q - 1
+    expo = 1.0 / q - 0.75 * tab.beta
     M = y0.shape[0]
     t_save = np.asarray(t_save, dtype=float)
     n_save = len(t_save)
-    frames = [[None] * n_save for _ in range(M)]
+    t_first, t_end = t_save[0], t_save[-1]
+    span = t_end - t_first
+    tiny = 1e-12 * max(span, abs(t_end), 1e-300)
+    out = np.full((M, n_save) + y0.shape[1:], np.nan)
+    out[:, 0] = y0
     lengths = np.full((M, n_save), np.nan)
+    lengths[:, 0] = length(np.full(M, t_first))[:, 0]
+    next_save = np.ones(M, dtype=int)  # per member, the next frame to write
     status = ["ok"] * M
     message = [""] * M
     stats = StepperStats(steps=np.zeros(M, dtype=int), rejected=np.zeros(M, dtype=int))
     start = _time.perf_counter()
 
-    y = y0.astype(float).copy()
-    t = np.full(M, t_save[0])
-    next_save = np.ones(M, dtype=int)
-    for i in range(M):
-        frames[i][0] = y[i].copy()
-        lengths[i, 0] = float(length(t[i : i + 1])[0, 0])
-    active = np.arange(M) if n_save > 1 else np.arange(0)
-    span = t_save[-1] - t_save[0]
-    h = np.full(M, dt if dt is not None else (dt0 or span * 1e-4))
-    err_prev = np.ones(M)
-    k_first: np.ndarray | None = None  # FSAL stage for the active members
+    # The working set: compact arrays of the running members, global indices ``idx``.
+    idx = np.arange(M) if n_save > 1 else np.arange(0)
+    y = np.array(y0[idx], dtype=float)
+    t = np.full(idx.size, t_first)
+    f = rhs(t, y, length(t)) if idx.size else y.copy()
+    stats.nfev += 1 if idx.size else 0
+    if dt is not None:
+        h = np.full(idx.size, float(dt))
+        n_fixed = np.zeros(idx.size, dtype=np.int64)  # fixed steps taken
+    elif dt0 is not None:
+        h = np.full(idx.size, min(float(dt0), span))
+    elif idx.size:
+        h = initial_step(rhs, t, y, f, length, tab.order, rtol, atol, span)
+        stats.nfev += 1
+    else:
+        h = np.zeros(0)
+    err_prev = np.full(idx.size, 1e-4)
+    was_rejected = np.zeros(idx.size, dtype=bool)
 
-    while active.size:
-        ya, ta = y[active], t[active]
-        target = t_save[next_save[active]]
-        ha = np.minimum(h[active], target - ta)
-        La = length(ta)
-        if k_first is None or k_first.shape[0] != active.size:
-            k_first = rhs(ta, ya, La)
-            stats.nfev += 1
-        ks = [k_first]
-        for s_i in range(1, len(tab.c)):
-            incr = sum(a[s_i][j] * ks[j] for j in range(s_i) if a[s_i][j] != 0.0)
-            ts = ta + tab.c[s_i] * ha
-            ks.append(rhs(ts, ya + ha[:, None, None] * incr, length(ts)))
-            stats.nfev += 1
-        y_new = ya + ha[:, None, None] * sum(b[j] * ks[j] for j in range(len(ks)) if b[j] != 0.0)
-        if tab.fsal:
-            k_last = ks[-1]
+    while idx.size:
+        if dt is not None:
+            t_new = t_first + (n_fixed + 1) * dt
+            t_new = np.where(t_new >= t_end - tiny, t_end, t_new)
+            ha = t_new - t
         else:
-            k_last = rhs(ta + ha, y_new, length(ta + ha))
+            # As DOPRI5: stretch the step by up to 1 % rather than leave a sliver.
+            ha = np.where(t + 1.01 * h >= t_end - tiny, t_end - t, h)
+        hb = _bcast(ha)
+        ks = [f]
+        for s_i in range(1, len(tab.c)):
+            incr = _combine(a[s_i], ks)
+            incr *= hb
+            incr += y
+            ts = t + tab.c[s_i] * ha
+            ks.append(rhs(ts, incr, length(ts)))
+            stats.nfev += 1
+        if tab.fsal:
+            y_new = incr  # the last stage is evaluated at the propagated solution
+            f_new = ks[-1]
+        else:
+            y_new = _combine(b, ks)
+            y_new *= hb
+            y_new += y
+            f_new = rhs(t + ha, y_new, length(t + ha))
             stats.nfev += 1
 
-        finite = np.all(np.isfinite(y_new), axis=(1, 2))
+        finite = np.all(np.isfinite(y_new.reshape(idx.size, -1)), axis=1)
         if dt is None:
-            err_vec = ha[:, None, None] * sum(e[j] * ks[j] for j in range(len(ks)) if e[j] != 0.0)
-            scale = atol + rtol * np.maximum(
-                np.abs(ya), np.abs(np.where(np.isfinite(y_new), y_new, 0))
-            )
-            err = np.sqrt(np.mean((err_vec / scale) ** 2, axis=(1, 2)))
-            err = np.where(finite, err, np.inf)
+            err_vec = _combine(e, ks)
+            err_vec *= hb
+            scale = np.maximum(np.abs(y), np.abs(np.where(np.isfinite(y_new), y_new, 0.0)))
+            scale *= rtol
+            scale += atol
+            err_vec /= scale
+            err = np.where(finite, _rms(err_vec), np.inf)
             accept = err <= 1.0
-            # PI step-size control, safety 0.9, growth limited to [0.2, 5].
             with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-                fac = 0.9 * err ** (-0.7 / q) * err_prev[active] ** (0.4 / q)
-            fac = np.where(np.isfinite(fac), fac, 0.2)
-            fac = np.clip(fac, 0.2, 5.0)
-            fac = np.where(accept, fac, np.minimum(fac, 1.0))
-            h_new = np.where(ha < h[active] * (1 - 1e-12), h[active], ha) * fac
-            h[active] = np.where(accept, h_new, ha * fac)
-            err_prev[active] = np.where(accept, np.maximum(err, 1e-4), err_prev[active])
+                fac11 = err**expo
+                fac = _SAFE / (fac11 / err_prev**tab.beta)
+                fac_rej = _SAFE / fac11
+            fac = np.clip(np.where(np.isfinite(fac), fac, _FAC_MIN), _FAC_MIN, _FAC_MAX)
+            fac = np.where(was_rejected, np.minimum(fac, 1.0), fac)
+            fac_rej = np.clip(np.where(np.isfinite(fac_rej), fac_rej, _FAC_MIN), _FAC_MIN, 1.0)
+            # A clipped last step keeps the unclipped h for the controller's base.
+            base = np.where(ha < h * (1 - 1e-12), h, ha)
+            h = np.where(accept, base * fac, ha * fac_rej)
+            err_prev = np.where(accept, np.maximum(err, 1e-4), err_prev)
+            was_rejected = ~accept
         else:
             accept = finite
+        all_accepted = bool(accept.all())
+        stats.steps[idx[accept]] += 1
+        stats.rejected[idx[~accept]] += 1
 
-        acc = active[accept]
-        rej = active[~accept]
-        stats.steps[acc] += 1
-        stats.rejected[rej] += 1
-        y[acc] = y_new[accept]
-        t[acc] = ta[accept] + ha[accept]
-        k_new = np.where(accept[:, None, None], k_last, k_first)
-
-        failed: dict[int, str] = {}
-        for idx in rej:
+        failed: dict[int, str] = {}  # working-set row -> reason
+        for row in np.flatnonzero(~accept):
             if dt is not None:
-                step = ha[np.searchsorted(active, idx)]
-                failed[idx] = (
-                    f"the fixed step dt = {step:.3g} s left the physical states (radius through "
-                    f"zero or overflow) at t = {t[idx]:.6g} s; use a smaller dt_s"
+                failed[row] = (
+                    f"the fixed step dt = {ha[row]:.3g} s left the physical states (radius through "
+                    f"zero or overflow) at t = {t[row]:.6g} s; use a smaller dt_s"
                 )
-            elif h[idx] < dt_min * max(1.0, abs(t[idx])):
-                failed[idx] = f"step size collapsed to {h[idx]:.3g} s at t = {t[idx]:.6g} s"
-        if check is not None and acc.size:
-            for idx, reason in zip(acc, check(t[acc], y[acc]), strict=True):
+            elif h[row] < dt_min * max(1.0, abs(t[row])):
+                failed[row] = f"step size collapsed to {h[row]:.3g} s at t = {t[row]:.6g} s"
+        t_old, y_old = t, y
+        t_acc = np.where(ha >= t_end - t - tiny, t_end, t + ha)
+        if all_accepted:
+            t, y, f = t_acc, y_new, f_new
+        else:
+            t = np.where(accept, t_acc, t)
+            y = np.where(_bcast(accept), y_new, y)
+            f = np.where(_bcast(accept), f_new, f)
+        if dt is not None:
+            n_fixed = n_fixed + accept
+        acc_rows = np.flatnonzero(accept)
+        if check is not None and acc_rows.size:
+            sub = slice(None) if all_accepted else acc_rows
+            for row, reason in zip(acc_rows, check(t[sub], y[sub]), strict=True):
                 if reason:
-                    failed[idx] = reason
-        # Saves: members that reached their next save time.
-        reached = acc[np.isclose(t[acc], t_save[next_save[acc]], rtol=1e-12, atol=1e-12 * span)]
-        for idx in reached:
-            if idx in failed:
-                continue
-            j = next_save[idx]
-            t[idx] = t_save[j]
-            frames[idx][j] = y[idx].copy()
-            lengths[idx, j] = float(length(t[idx : idx + 1])[0, 0])
-            next_save[idx] += 1
-        for idx, reason in failed.items():
-            status[idx] = "failed"
-            message[idx] = reason
-        done = np.array([next_save[i] >= n_save or i in failed for i in active])
-        keep = ~done
-        k_first = k_new[keep]
-        active = active[keep]
+                    failed[row] = reason
+
+        # Saves: every save time the accepted step covers, from the dense output.
+        ok = accept.copy()
+        if failed:
+            ok[list(failed)] = False
+        while True:
+            ns = next_save[idx]
+            t_next = t_save[np.minimum(ns, n_save - 1)]
+            hit = ok & (ns < n_save) & (t_next <= t + tiny)
+            if not hit.any():
+                break
+            rows = slice(None) if hit.all() else np.flatnonzero(hit)
+            theta = (t_next[rows] - t_old[rows]) / ha[rows]
+            at_end = theta >= 1 - 1e-12
+            if at_end.all():
+                val = y[rows]
+            else:
+                val = _dense(
+                    tab,
+                    theta,
+                    ha[rows],
+                    y_old[rows],
+                    y[rows],
+                    [k[rows] for k in ks],
+                    f[rows],
+                )
+                if at_end.any():
+                    val[at_end] = y[rows][at_end]
+            g = idx[rows]
+            out[g, ns[rows]] = val
+            lengths[g, ns[rows]] = length(t_next[rows])[:, 0]
+            next_save[g] += 1
+
+        for row, reason in failed.items():
+            status[idx[row]] = "failed"
+            message[idx[row]] = reason
+        done = next_save[idx] >= n_save
+        if failed:
+            done[list(failed)] = True
+        if done.any():
+            keep = ~done
+            idx, t, y, f, h = idx[keep], t[keep], y[keep], f[keep], h[keep]
+            err_prev, was_rejected = err_prev[keep], was_rejected[keep]
+            if dt is not None:
+                n_fixed = n_fixed[keep]
         if progress is not None:
-            progress(float(t.min() if not active.size else t[active].min()))
+            progress(float(t.min()) if idx.size else float(t_end))
 
     stats.wall_s = _time.perf_counter() - start
-    N = y0.shape[-1]
-    out = np.full((M, n_save, 2, N), np.nan)
-    saved = np.zeros(M, dtype=int)
-    for i in range(M):
-        for j in range(n_save):
-            if frames[i][j] is not None:
-                out[i, j] = frames[i][j]
-                saved[i] = j + 1
+    saved = np.minimum(next_save, n_save)
     return IntegrationResult(
         t=t_save, y=out, L=lengths, status=status, message=message, stats=stats, saved=saved
     )
