@@ -2,7 +2,8 @@ r"""The one-wave branch continued in tube length, its stability and its end.
 
 Three stages, each on the travelling-wave solver of :mod:`simulate.travelling`:
 
-1. **Natural-parameter continuation in** :math:`L` with step control: a secant
+1. **Natural-parameter continuation in** :math:`L` (up from the start, and
+   first down to ``L_min`` when that is given) with step control: a secant
    predictor in :math:`(Y(z/L), c/L)` from the last two points, Newton as
    corrector, the step multiplied by 1.5 after an easy correction (at most
    three iterations) and halved after a failure (no convergence, or collapse
@@ -15,16 +16,15 @@ Three stages, each on the travelling-wave solver of :mod:`simulate.travelling`:
    unknown, for :math:`\alpha` decreasing geometrically; this passes folds in
    :math:`L`.  Near the Hopf point where the wave joins the uniform state,
    :math:`L(\alpha)=L_{end}+b\alpha^2+O(\alpha^4)`: a fit in :math:`\alpha^2`
-   gives :math:`L_{end}`, to compare with the linear neutral point of mode 1.
+   gives :math:`L_{end}`, to compare with the linear neutral point of mode 1
+   (both ends: the long one where mode 1 of :math:`L` leaves the unstable
+   band at small wavenumbers, the short one at large wavenumbers).
 3. **Loss of stability.**  The first sign change of the leading growth rate
    (neutral modes removed) between two branch points is bisected at fixed
    ``n`` down to ``bisect_tol`` :math:`\lambda_{lin}`.
 
-The critical eigenvector's Fourier content gives the critical mode numbers;
-a component :math:`e^{ik_mz}` of an eigenvector with eigenvalue :math:`s` in
-the moving frame has the lab-frame time dependence
-:math:`e^{(s-ik_mc)t}`, so its lab frequency is :math:`\operatorname{Im}s-k_mc`
-and its phase velocity :math:`c-\operatorname{Im}s/k_m`.
+What goes unstable, and the JSON report, are :mod:`simulate.branch_report`;
+the multi-wave states' stability along the branch :mod:`simulate.multiwave`.
 """
 
 from __future__ import annotations
@@ -41,7 +41,6 @@ from .travelling import (
     Stability,
     Wave,
     discretise_like,
-    mode_content,
     newton,
     shift,
     stability,
@@ -60,6 +59,8 @@ __all__ = [
     "report",
     "solve_at",
 ]
+
+# the report of a branch lives in branch_report (re-exported here)
 
 
 @dataclass(frozen=True)
@@ -138,6 +139,9 @@ class Branch:
     loss_all_bracket: tuple[float, float] | None = None
     wall_s: dict = field(default_factory=dict)
     note: str = ""
+    low_end_L: float | None = None
+    low_end_error: float | None = None
+    bands: list = field(default_factory=list)  # multi-wave stability (simulate.multiwave)
 
 
 def grid_size(L: float, lam: float, points_per_lambda: int) -> int:
@@ -177,52 +181,53 @@ def solve_at(scene, points: list[Point], L: float, n: int, opts: Options = Optio
 
 
 def continue_branch(
-    scene, start: Wave, L_max: float, opts: Options = Options(), *, progress: bool = False
+    scene,
+    start: Wave,
+    L_max: float,
+    opts: Options = Options(),
+    *,
+    L_min: float | None = None,
+    progress: bool = False,
 ) -> Branch:
-    """Follow the branch through ``start`` to ``L_max`` [m] or to its end, then
-    bisect its first loss of stability (see the module docstring)."""
+    """Follow the branch through ``start`` to ``L_max`` [m] or to its end (and
+    first down to ``L_min`` or to its short end, when ``L_min`` is given), then
+    bisect its first loss of stability (see the module docstring).  The
+    points are in order of the branch, from its short side."""
     lam = scene.lambda_lin_m
     t0 = time.perf_counter()
     first = newton(start.disc, start.coeffs, start.c, tol=opts.tol)
     points = [Point(first, stability(first), "length")]
     bar = None
+    span = L_max / lam - first.L / lam + (0 if L_min is None else max(first.L - L_min, 0) / lam)
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(
-            total=round(L_max / lam - first.L / lam, 3),
-            unit="λ_lin",
-            desc="continuation",
-            leave=False,
-        )
-    step, L = opts.step * lam, first.L
-    top = first.amplitude
-    while L < L_max * (1 - 1e-12):
-        L_try = min(L + step, L_max)
-        try:
-            w = solve_at(scene, points, L_try, grid_size(L_try, lam, opts.points_per_lambda), opts)
-        except NewtonFailed:
-            step /= 2
-            if step < opts.step_min * lam:
-                break
-            continue
-        points.append(Point(w, stability(w), "length"))
-        if bar is not None:
-            bar.update(round((L_try - L) / lam, 6))
-        L = L_try
-        top = max(top, w.amplitude)
-        if len(w.history) <= 4:
-            step = min(1.5 * step, opts.step_max * lam)
-        if w.amplitude < 0.1 * top:
-            break
+        bar = tqdm(total=round(span, 3), unit="λ_lin", desc="continuation", leave=False)
     branch = Branch(points, lam)
-    branch.wall_s["length"] = time.perf_counter() - t0
-    if L < L_max * (1 - 1e-12):
+    if L_min is not None and L_min < first.L:
+        down = [points[0]]
+        if not _march(scene, down, L_min, opts, bar):
+            t1 = time.perf_counter()
+            low = _follow_to_end(scene, down, opts)
+            branch.low_end_L, branch.low_end_error = low[1], low[2]
+            branch.folds += low[3]
+            branch.note += low[4]
+            branch.wall_s["low_end"] = time.perf_counter() - t1
+        points[:] = down[::-1]
+    if not _march(scene, points, L_max, opts, bar):
         t1 = time.perf_counter()
-        _follow_to_end(scene, branch, opts)
+        _, branch.end_L, branch.end_error, folds, note = _follow_to_end(scene, points, opts)
+        branch.folds += folds
+        branch.note += note
         branch.wall_s["end"] = time.perf_counter() - t1
     else:
-        branch.note = f"the branch reaches L_max = {L_max / lam:.3g} lambda_lin"
+        branch.note += f"the branch reaches L_max = {L_max / lam:.3g} lambda_lin"
+    branch.wall_s["length"] = (
+        time.perf_counter()
+        - t0
+        - branch.wall_s.get("end", 0.0)
+        - (branch.wall_s.get("low_end", 0.0))
+    )
     if bar is not None:
         bar.close()
     t2 = time.perf_counter()
@@ -235,20 +240,51 @@ def continue_branch(
     return branch
 
 
+def _march(scene, points: list[Point], L_target: float, opts: Options, bar) -> bool:
+    """Stage 1 from ``points[-1]`` towards ``L_target`` (up or down), appending;
+    ``True`` if it got there, ``False`` if the step collapsed or the amplitude
+    fell below a tenth of its largest value (the branch's end is near)."""
+    lam = scene.lambda_lin_m
+    sign = 1.0 if L_target > points[-1].L else -1.0
+    step, L = opts.step * lam, points[-1].L
+    top = max(p.wave.amplitude for p in points)
+    while sign * (L_target - L) > 1e-12 * L_target:
+        L_try = L + sign * min(step, sign * (L_target - L))
+        try:
+            w = solve_at(scene, points, L_try, grid_size(L_try, lam, opts.points_per_lambda), opts)
+        except NewtonFailed:
+            step /= 2
+            if step < opts.step_min * lam:
+                return False
+            continue
+        points.append(Point(w, stability(w), "length"))
+        if bar is not None:
+            bar.update(round(abs(L_try - L) / lam, 6))
+        L = L_try
+        top = max(top, w.amplitude)
+        if len(w.history) <= 4:
+            step = min(1.5 * step, opts.step_max * lam)
+        if w.amplitude < 0.1 * top:
+            return False
+    return True
+
+
 def _pinned(wave: Wave) -> np.ndarray:
     """The wave's coefficients moved so that mode 1 of ``A`` is a positive cosine."""
     theta = math.atan2(wave.coeffs[0, 2], wave.coeffs[0, 1])
     return shift(wave, -theta * wave.L / (2 * math.pi))
 
 
-def _follow_to_end(scene, branch: Branch, opts: Options) -> None:
-    """Stage 2: continuation in the mode-1 amplitude down to ``alpha_stop``."""
-    last = branch.points[-1]
+def _follow_to_end(scene, points: list[Point], opts: Options):
+    """Stage 2: continuation in the mode-1 amplitude from ``points[-1]`` down to
+    ``alpha_stop``, appending to ``points``; ``(points, L_end, error, folds, note)``."""
+    last = points[-1]
     disc = last.wave.disc
     a, c = _pinned(last.wave), last.wave.c
     alpha0 = last.alpha
     alpha = alpha0 * opts.alpha_ratio
     hist: list[tuple[float, np.ndarray, float, float]] = [(alpha0, a, c / last.L, last.L)]
+    note = ""
     while alpha > opts.alpha_stop * alpha0:
         if len(hist) >= 2:  # secant in alpha
             (al0, a0, c0, L0), (al1, a1, c1, L1) = hist[-2], hist[-1]
@@ -259,20 +295,22 @@ def _follow_to_end(scene, branch: Branch, opts: Options) -> None:
         try:
             w = newton(discretise_like(disc, L), a, ct * L, amplitude=alpha, tol=opts.tol)
         except NewtonFailed as exc:
-            branch.note = f"the amplitude continuation stopped at alpha = {alpha:.3g}: {exc}"
+            note = f"the amplitude continuation stopped at alpha = {alpha:.3g}: {exc}; "
             break
-        branch.points.append(Point(w, stability(w), "amplitude"))
+        points.append(Point(w, stability(w), "amplitude"))
         hist.append((alpha, w.coeffs, w.c / w.L, w.L))
         alpha *= opts.alpha_ratio
     al = np.array([h[0] for h in hist])
     Ls = np.array([h[3] for h in hist])
     dL = np.diff(Ls)
-    branch.folds = [float(Ls[i + 1]) for i in range(len(dL) - 1) if dL[i] * dL[i + 1] < 0]
+    folds = [float(Ls[i + 1]) for i in range(len(dL) - 1) if dL[i] * dL[i + 1] < 0]
+    end = error = None
     if len(hist) >= 4 and al[-1] < 0.2 * alpha0:
         x = al[-4:] ** 2
         quad = np.polyfit(x, Ls[-4:], 2)[-1]
         lin = np.polyfit(x[-3:], Ls[-3:], 1)[-1]
-        branch.end_L, branch.end_error = float(quad), float(abs(quad - lin))
+        end, error = float(quad), float(abs(quad - lin))
+    return points, end, error, folds, note
 
 
 def _bisect_loss(scene, branch: Branch, opts: Options, rate: str):
@@ -281,7 +319,10 @@ def _bisect_loss(scene, branch: Branch, opts: Options, rate: str):
     pts = branch.points
     lam = branch.lam
     g = [getattr(p, rate) for p in pts]
-    idx = next((i for i in range(len(pts) - 1) if g[i] <= 0 < g[i + 1]), None)
+    idx = next(
+        (i for i in range(len(pts) - 1) if g[i] <= 0 < g[i + 1] and pts[i + 1].L > pts[i].L),
+        None,
+    )
     if idx is None:
         return None, None
     lo, hi = pts[idx], pts[idx + 1]
@@ -297,102 +338,4 @@ def _bisect_loss(scene, branch: Branch, opts: Options, rate: str):
     return hi, (lo.L, hi.L)
 
 
-def critical(point: Point, *, long_wave: bool = True, threshold: float = 0.1) -> dict:
-    """What goes unstable at ``point``: kind, mode numbers, lab-frame frequencies.
-
-    The leading long-wave eigenvalue (``long_wave``) or the leading one overall.
-    ``modes`` are the mode numbers (of ``L``) of the Fourier components that
-    carry at least ``threshold`` of the leading eigenvector's power, strongest
-    first; for each, the lab-frame angular frequency ``Im s - k c``, the phase
-    velocity ``c - Im s / k`` and whether it travels with or against the wave.
-    """
-    st = point.stab
-    i = int(np.flatnonzero(st.long_wave)[0]) if long_wave else 0
-    s, vec = complex(st.eigenvalues[i]), st.vector(i)
-    if s.imag < 0:  # the conjugate pair member with Im s >= 0 (same physics)
-        s, vec = s.conjugate(), vec.conjugate()
-    m, frac = mode_content(vec)
-    w = point.wave
-    comps = []
-    for mi, fi in zip(m, frac, strict=True):
-        if fi < threshold or mi == 0:
-            continue
-        k = 2 * math.pi * mi / w.L
-        omega = s.imag - k * w.c
-        v = w.c - s.imag / k
-        comps.append(
-            {
-                "mode": int(mi),
-                "power_fraction": float(fi),
-                "omega_lab_rad_per_s": float(omega),
-                "phase_velocity_m_per_s": float(v),
-                "direction": "with" if v * w.c > 0 else "against",
-            }
-        )
-    oscillatory = abs(s.imag) > 1e-6 * max(abs(s), 1e-300) and abs(s.imag) > 1e-9
-    return {
-        "eigenvalue_per_s": [float(s.real), float(s.imag)],
-        "kind": "oscillatory" if oscillatory else "real",
-        "modes": [abs(c["mode"]) for c in comps],
-        "omega_rad_per_s": abs(comps[0]["omega_lab_rad_per_s"]) if comps else None,
-        "components": comps,
-    }
-
-
-def linear_neutral_length(scene, *, mode: int = 1, upto: float = 100.0) -> float | None:
-    """The length [m] above ``λ_lin`` where mode ``mode`` of the uniform state turns
-    neutral, ``Re s(2π mode / L) = 0`` (:func:`stability.spectrum.eigenvalues`)."""
-    from scipy.optimize import brentq
-
-    from stability.spectrum import eigenvalues
-
-    lam = scene.lambda_lin_m
-
-    def growth(r):
-        k = np.array([2 * math.pi * mode / (r * lam)])
-        return float(eigenvalues(scene.parameters, k, scene.model)[:, 0].real.max())
-
-    r = np.geomspace(1.0, upto, 400)
-    g = np.array([growth(x) for x in r])
-    i = np.flatnonzero((g[:-1] > 0) & (g[1:] <= 0))
-    if not i.size:
-        return None
-    return brentq(growth, r[i[0]], r[i[0] + 1], xtol=1e-14, rtol=1e-14) * lam
-
-
-def report(branch: Branch, scene, opts: Options) -> dict:
-    """The JSON summary of a branch (see ``simulate travelling-wave --help``)."""
-    lam = branch.lam
-    neutral = linear_neutral_length(scene)
-
-    def ratio(x):
-        return None if x is None else x / lam
-
-    def loss(point, bracket, long_wave):
-        if point is None:
-            return None, None, None
-        crit = critical(point, long_wave=long_wave)
-        return 0.5 * (bracket[0] + bracket[1]) / lam, [b / lam for b in bracket], crit
-
-    L_lim, bracket, crit = loss(branch.loss, branch.loss_bracket, True)
-    L_all, bracket_all, crit_all = loss(branch.loss_all, branch.loss_all_bracket, False)
-    return {
-        "scene": scene.name,
-        "lambda_lin_m": lam,
-        "points_per_lambda_lin": opts.points_per_lambda,
-        "long_wavelength_m": branch.points[0].stab.long_wavelength_m,
-        "L_lim_over_lambda_lin": L_lim,
-        "L_lim_bracket_over_lambda_lin": bracket,
-        "critical": crit,
-        "L_lim_all_modes_over_lambda_lin": L_all,
-        "L_lim_all_modes_bracket_over_lambda_lin": bracket_all,
-        "critical_all_modes": crit_all,
-        "paper_L_lim_over_lambda_lin": 6.6,
-        "branch_end_over_lambda_lin": ratio(branch.end_L),
-        "branch_end_error_over_lambda_lin": ratio(branch.end_error),
-        "linear_neutral_point_mode_1_over_lambda_lin": ratio(neutral),
-        "folds_over_lambda_lin": [f / lam for f in branch.folds],
-        "wall_s": branch.wall_s,
-        "note": branch.note,
-        "branch": [p.as_dict(lam) for p in branch.points if p.stage != "bisection"],
-    }
+from .branch_report import critical, linear_neutral_length, report  # noqa: E402

@@ -316,117 +316,17 @@ def start_from_simulation(
 
 
 # ----------------------------------------------------------------------
-# The command line: simulate travelling-wave
+# The command line lives in travelling_cli (cli.py looks for it here)
 # ----------------------------------------------------------------------
 def configure(parser) -> None:
-    """Arguments of ``simulate travelling-wave``."""
-    parser.description = (
-        "Continue the one-wave travelling-wave branch of a periodic tube in length, with its "
-        "stability; report where it loses stability (L_lim) and where it ends."
-    )
-    parser.add_argument(
-        "scene", nargs="?", default="fig3", help="scene for parameters and numerics (fig3)"
-    )
-    parser.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE"
-    )
-    parser.add_argument(
-        "--lengths", default="1:10", metavar="A:B", help="lengths in lambda_lin (1:10)"
-    )
-    parser.add_argument(
-        "--points-per-lambda", type=int, default=None, metavar="N", help="grid (64; 32 --quick)"
-    )
-    parser.add_argument(
-        "--start-periods", type=float, default=20.0, help="start-up run, linear periods (20)"
-    )
-    parser.add_argument(
-        "--bisect-tol",
-        type=float,
-        default=1e-4,
-        metavar="TOL",
-        help="L_lim bracket, lambda_lin (1e-4)",
-    )
-    parser.add_argument(
-        "--quick", action="store_true", help="coarse grid (32 points per lambda_lin)"
-    )
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    parser.add_argument("-o", "--output", help="also write the JSON result to this file")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    """Arguments of ``simulate travelling-wave`` (:mod:`simulate.travelling_cli`)."""
+    from .travelling_cli import configure as _configure
 
-
-class _BadInput(ValueError):
-    pass
-
-
-def _lengths(text: str) -> tuple[float, float]:
-    try:
-        a, b = (float(x) for x in text.split(":"))
-    except ValueError:
-        raise _BadInput(f"--lengths must be A:B in lambda_lin, got {text!r}") from None
-    if not (0 < a < b and math.isfinite(b)):
-        raise _BadInput(f"--lengths needs 0 < A < B, got {text!r}")
-    return a, b
+    _configure(parser)
 
 
 def main(args) -> int:
-    """Run ``simulate travelling-wave``; 0 on success, 2 for bad input, 1 on failure."""
-    import json
-    import sys
-    import time
+    """Run ``simulate travelling-wave`` (:mod:`simulate.travelling_cli`)."""
+    from .travelling_cli import main as _main
 
-    from .continuation import Options, continue_branch, grid_size, report
-    from .scene import SceneError, load_scene
-
-    prog = "simulate travelling-wave"
-    try:
-        a, b = _lengths(args.lengths)
-        ppl = args.points_per_lambda or (32 if args.quick else 64)
-        if ppl < 16:
-            raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
-        if not 0 < args.bisect_tol < 1:
-            raise _BadInput(f"--bisect-tol must be in (0, 1), got {args.bisect_tol}")
-        if not args.start_periods > 0:
-            raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
-        scene = load_scene(args.scene, args.overrides)
-        if scene.tube.boundary != "periodic" or scene.numerics.method != "spectral":
-            raise _BadInput(
-                f'{scene.name}: travelling waves need [tube] boundary = "periodic" and [numerics] '
-                f'method = "spectral", got {scene.tube.boundary!r} and {scene.numerics.method!r}'
-            )
-        if scene.lambda_lin_m is None:
-            raise _BadInput(
-                f"{scene.name}: the uniform state has no oscillatory instability (no lambda_lin)"
-            )
-    except (SceneError, _BadInput) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    lam = scene.lambda_lin_m
-    opts = Options(points_per_lambda=ppl, bisect_tol=args.bisect_tol)
-    from threadpoolctl import threadpool_limits
-
-    try:
-        # one BLAS thread: dense LAPACK of these sizes gains nothing from more,
-        # and on a shared 2-core machine threads cost 10-40x
-        with threadpool_limits(1):
-            t0 = time.perf_counter()
-            start = start_from_simulation(
-                scene, a * lam, grid_size(a * lam, lam, ppl), periods=args.start_periods
-            )
-            branch = continue_branch(scene, start, b * lam, opts, progress=not args.quiet)
-            branch.wall_s["start_run"] = time.perf_counter() - t0 - branch.wall_s["total"]
-            out = report(branch, scene, opts)
-    except (NewtonFailed, RuntimeError) as exc:
-        print(f"{prog}: failed: {exc}", file=sys.stderr)
-        return 1
-    text = json.dumps(out, indent=2)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as fh:
-            fh.write(text + "\n")
-    if args.json:
-        print(text)
-    else:
-        for key, value in out.items():
-            if key != "branch":
-                print(f"{key:>42}: {value}")
-        print(f"{'branch':>42}: {len(out['branch'])} points")
-    return 0
+    return _main(args)
