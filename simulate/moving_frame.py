@@ -80,7 +80,7 @@ class Stability:
     matrix norm) of the mean-``A`` row and of ``(J + cD) DY / |DY|``, which
     vanish when the two neutral modes are exact.  ``method`` is ``"dense"``
     (the whole spectrum) or ``"shift-invert"`` (the eigenvalues within
-    ``radius`` of ``sigma`` only); ``block`` the Bloch index ``j`` of each
+    ``radius`` of each shift ``sigma`` only); ``block`` the Bloch index ``j`` of each
     eigenvalue for a multi-wave state (:mod:`simulate.bloch`), else ``None``.
     """
 
@@ -92,7 +92,7 @@ class Stability:
     translation_residual: float
     long_wavelength_m: float
     method: str = "dense"
-    sigma: complex = 0.0
+    sigma: object = 0.0
     radius: float = math.inf
     block: np.ndarray | None = None
 
@@ -113,13 +113,16 @@ class Stability:
 
 
 def eigen(
-    M: np.ndarray, *, method: str = "auto", nev: int = 40, sigma: complex = 0.0
+    M: np.ndarray, *, method: str = "auto", nev: int = 40, sigma=0.0
 ) -> tuple[np.ndarray, np.ndarray, str, float]:
     """Eigenpairs of ``M`` sorted by decreasing real part: ``(s, vectors, method, radius)``.
 
-    ``method``: ``"dense"`` (all), ``"shift-invert"`` (the ``nev`` nearest
-    ``sigma``; ``radius`` = the largest ``|s - sigma|`` returned, within
-    which none is missed) or ``"auto"`` (dense up to :data:`DENSE_LIMIT`).
+    ``method``: ``"dense"`` (all), ``"shift-invert"`` (the ``nev`` nearest each
+    shift of ``sigma``, a number or a sequence, merged; ``radius`` = the
+    smallest over the shifts of the largest ``|s - sigma|`` returned: within
+    that distance of every shift none is missed) or ``"auto"`` (dense up to
+    :data:`DENSE_LIMIT`).  A real ``M`` has conjugate pairs, so shifts on the
+    upper half of the imaginary axis cover both halves.
     """
     if method == "auto":
         method = "dense" if M.shape[0] <= DENSE_LIMIT else "shift-invert"
@@ -129,9 +132,19 @@ def eigen(
     elif method == "shift-invert":
         from scipy.sparse.linalg import eigs
 
-        A = M.astype(complex) if np.iscomplexobj(sigma) and complex(sigma).imag else M
-        s, y = eigs(A, k=nev, sigma=sigma, which="LM")
-        radius = float(np.abs(s - sigma).max())
+        found, vecs, radius = [], [], math.inf
+        for sh in np.atleast_1d(sigma):
+            sh = complex(sh)
+            A = M.astype(complex) if sh.imag else M
+            si, yi = eigs(A, k=nev, sigma=sh if sh.imag else sh.real, which="LM")
+            radius = min(radius, float(np.abs(si - sh).max()))
+            for x, v in zip(si, yi.T, strict=True):
+                conj = not np.iscomplexobj(M) and x.imag
+                for xx, vv in ((x, v), (x.conjugate(), v.conjugate())) if conj else ((x, v),):
+                    if not any(abs(xx - f) <= 1e-9 * max(abs(xx), 1e-12) for f in found):
+                        found.append(xx)
+                        vecs.append(vv)
+        s, y = np.array(found), np.array(vecs).T
     else:
         raise ValueError(f"method must be dense, shift-invert or auto, got {method!r}")
     order = np.argsort(-s.real, kind="stable")
@@ -166,7 +179,7 @@ def spectrum(
     long_wavelength_m: float | None = None,
     method: str = "auto",
     nev: int = 40,
-    sigma: complex = 0.0,
+    sigma=0.0,
 ) -> Stability:
     """Eigenvalues of the moving-frame linearisation at the wave ``(coeffs, c)``
     with the volume and translation modes removed, each eigenvector classed
