@@ -87,11 +87,11 @@ def test_fig2_closed_and_periodic():
 )
 def test_fig4_growth(name, boundary, method):
     s = load_scene(name)
-    assert (s.tube.boundary, s.numerics.method, s.numerics.n) == (boundary, method, 32)
+    assert (s.tube.boundary, s.numerics.method, s.numerics.n) == (boundary, method, 8)
     assert s.tube.length_m == pytest.approx(0.2 * LAM, rel=1e-12)
     assert s.growth.final_length_m == pytest.approx(8 * LAM, rel=1e-12)
-    assert s.growth.rate_m_per_s == pytest.approx(7.8 * LAM / (400 * T), rel=1e-12)
-    assert s.run.t_end_s == pytest.approx(600 * T, rel=1e-12)
+    assert s.growth.rate_m_per_s == pytest.approx(0.02 * LAM / T, rel=1e-12)
+    assert s.run.t_end_s == pytest.approx(590 * T, rel=1e-12)
 
 
 def test_fig5_flow():
