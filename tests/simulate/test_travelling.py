@@ -213,3 +213,28 @@ def test_figure_quick(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert out.exists() and out.with_suffix(".json").exists()
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert [b["waves"] for b in data["waves"]] == [1, 2]
+    # Fig 4's growing tubes over the bands, when its JSON exists (here a stand-in)
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "tw_fig", ROOT / "figures" / "travelling_waves.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    fig4 = {
+        "runs": [
+            {"boundary": "periodic", "final_length_over_lambda_lin": 8.0,
+             "wave_size_over_lambda_lin": 1.1, "n_waves": 7},
+            {"boundary": "closed", "final_length_over_lambda_lin": 8.0,
+             "wave_size_over_lambda_lin": None, "n_waves": None},
+        ],
+        "L_lim_vs_rate": [
+            {"growth_rate_lambda_per_period": 0.01, "L_split_over_lambda_lin": 6.5},
+            {"growth_rate_lambda_per_period": 0.1, "L_split_over_lambda_lin": None},
+        ],
+    }  # fmt: skip
+    paths = mod.plot(data, tmp_path / "overlay.png", fig4)
+    assert all(p.exists() for p in paths)
+    assert mod.read_fig4(tmp_path / "absent.json") is None
