@@ -6,8 +6,12 @@ saved frames (default ten, as the paper does for the wave size).
 * **Wave size** (the paper's definition): the inverse of the dominant spatial
   frequency of the power spectral density of :math:`a(z,t)`, averaged over the
   window.  Periodic tubes: the discrete Fourier modes, so the wave size is
-  ``L/m``.  Other ends: a zero-padded (x8) periodogram of the mean-free profile,
-  so a closed tube's half-sine of length ``L`` has wave size ``2L``.
+  ``L/m``.  Other ends: a zero-padded (x8) periodogram of the mean-free profile.
+  It reads a wave that fits in the tube well (a travelling wave of wavelength
+  ``L/r``: within 1 % for r >= 1; a standing ``sin`` with r = 1, 1.5, 2: 15 %,
+  10 %, 1 % high) but cannot see a wave longer than the tube: a half-sine
+  ``sin(pi z/L)`` reads 0.90 ``L`` (not ``2L``), a half-cosine 1.6 ``L``
+  (measured in ``tests/simulate/test_analysis.py``).
 * **Period**: the dominant temporal frequency of :math:`\epsilon`, averaged over
   the tube.
 * **Net and oscillating flow**: the time mean of :math:`Q(z,t)` averaged over
@@ -35,7 +39,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wave_size", "dominant_period", "flow_stats", "classify_pattern", "PATTERNS"]
+__all__ = [
+    "wave_size",
+    "dominant_period",
+    "flow_stats",
+    "classify_pattern",
+    "classify_features",
+    "pattern_features",
+    "PATTERNS",
+]
 
 PATTERNS = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric", "other")
 
@@ -81,23 +93,51 @@ def _directionality(eps: np.ndarray, j: int) -> float:
     return float((pos - neg) / total) if total > 0 else 0.0
 
 
+#: Thresholds of the Fig 3 classes (module docstring): the directionality above
+#: which modes travel one way, and the mode-1 power (relative to mode 2) above
+#: which two waves are unequal.  Choices of ours, not the paper's (its Fig S2
+#: is not in our copy); ``figures/fig3_patterns.py`` measures what they change.
+DIRECTIONALITY = 0.6
+ASYMMETRY = 0.05
+
+
+def pattern_features(eps: np.ndarray) -> dict:
+    """What the Fig 3 class is read from, for frames ``eps`` ``(n_t, N)``.
+
+    ``mode`` (dominant, 0 for a uniform state), ``directionality`` of that mode,
+    and ``mode1_over_mode2`` (the power of mode 1 over that of mode 2).
+    """
+    x = eps - eps.mean(axis=-1, keepdims=True)
+    psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
+    if psd[1:].max() <= 1e-20:
+        return {"mode": 0, "directionality": 0.0, "mode1_over_mode2": 0.0}
+    m = int(np.argmax(psd[1:])) + 1
+    return {
+        "mode": m,
+        "directionality": _directionality(x, m),
+        "mode1_over_mode2": float(psd[1] / psd[2]) if len(psd) > 2 and psd[2] > 0 else np.inf,
+    }
+
+
+def classify_features(
+    features: dict, *, directionality: float = DIRECTIONALITY, asymmetry: float = ASYMMETRY
+) -> str:
+    """The Fig 3 class from :func:`pattern_features` (thresholds adjustable)."""
+    m, d = features["mode"], abs(features["directionality"])
+    if m == 1:
+        return "one-wave"
+    if m == 3:
+        return "three-waves" if d > directionality else "other"
+    if m == 2:
+        if d <= directionality:
+            return "two-antisymmetric"
+        return "two-waves" if features["mode1_over_mode2"] < asymmetry else "two-asymmetric"
+    return "other"
+
+
 def classify_pattern(eps: np.ndarray) -> str:
     """The Fig 3 class of periodic-tube frames ``eps`` ``(n_t, N)``.
 
     The rule is in the module docstring.
     """
-    x = eps - eps.mean(axis=-1, keepdims=True)
-    psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
-    if psd[1:].max() <= 1e-20:
-        return "other"
-    m = int(np.argmax(psd[1:])) + 1
-    if m == 1:
-        return "one-wave"
-    d = abs(_directionality(x, m))
-    if m == 3:
-        return "three-waves" if d > 0.6 else "other"
-    if m == 2:
-        if d <= 0.6:
-            return "two-antisymmetric"
-        return "two-waves" if psd[1] < 0.05 * psd[2] else "two-asymmetric"
-    return "other"
+    return classify_features(pattern_features(eps))
