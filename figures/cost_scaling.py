@@ -310,6 +310,7 @@ def plot(data: dict, out: Path) -> list[Path]:
                     if q == "nfev_per_period":
                         hit = [r for r in rs if (sweep, m, reg, r["n"]) in limited]
                         ax.plot([r[key] for r in hit], [r[q] for r in hit], "x", color="k", ms=9)
+            ax.set_xscale("log", base=2)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
             ax.grid(True, which="major", alpha=0.3)
@@ -324,7 +325,8 @@ def plot(data: dict, out: Path) -> list[Path]:
                 ax.legend(fontsize=7)
     m = data.get("machine_start", {})
     fig.suptitle(
-        f"Cost of one period (2 periods from noise 0.03, median of {data['protocol']['repeat']}), "
+        f"Cost of one period ({data['protocol']['periods']} periods from noise 0.03, median of "
+        f"{data['protocol']['repeat']}), "
         f"commit {data.get('simulate_commit', {}).get('commit')} of simulate/, {m.get('cpu')}, "
         f"load {m.get('loadavg')}",
         fontsize=10,
@@ -359,14 +361,22 @@ def report(data: dict) -> str:
 
 
 def _commit() -> dict:
+    """The commit of the ``simulate`` package imported (a checkout, or a snapshot
+    exported with ``git archive`` and a ``COMMIT`` file beside it)."""
+    import simulate
+
+    where = Path(simulate.__file__).resolve().parent.parent
+    if (where / "COMMIT").is_file():
+        return {"commit": (where / "COMMIT").read_text().strip(), "dirty": [], "path": str(where)}
+
     def git(*args):
-        return subprocess.run(
-            ["git", *args], cwd=ROOT, capture_output=True, text=True
-        ).stdout.strip()
+        done = subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
+        return done.stdout.strip()
 
     return {
         "commit": git("log", "-1", "--format=%h", "--", "simulate"),
         "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
+        "path": str(where),
     }
 
 

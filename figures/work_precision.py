@@ -42,7 +42,9 @@ Command
     ``work_precision.json`` (every run, machine, load, seeds, the commit of
     ``simulate/``) and draws ``work_precision.png``/``.pdf``; ``--plot-only``
     redraws from the JSON; ``--quick`` (small grids, few settings, 1 repeat)
-    checks the plumbing for the tests.  ``--only a,b`` runs some studies.
+    checks the plumbing for the tests.  ``--only b`` runs some studies and keeps
+    the others from the JSON (if its protocol is the same); each study records
+    its own wall time, machine, load and commit.
 
 Runtime
     Full: see ``total_wall_s`` in the JSON (about 15 min on the shared
@@ -126,12 +128,12 @@ def protocol(quick: bool) -> dict:
             "noise_modes": NOISE_MODES,
             "rtol": {
                 "dopri5": [10.0**-k for k in range(3, 10)],
-                "bs32": [10.0**-k for k in range(3, 8)],
+                "bs32": [10.0**-k for k in range(3, 7)],
             },
-            "dt_per_period": {"dopri5": [10, 20, 40, 80, 160]},
+            "dt_per_period": {"dopri5": [10, 20, 40, 80]},
             "ref_rtol": 1e-11,
             "n_sweep": {
-                "spectral": [48, 64, 96, 128, 192],
+                "spectral": [64, 128, 192],
                 "fd-periodic": [64, 128, 256, 512, 1024],
                 "fd-closed": [64, 128, 256, 512, 1024],
                 "fd-flow": [64, 128, 256, 512, 1024],
@@ -144,13 +146,10 @@ def protocol(quick: bool) -> dict:
             "periods": 60,
             "n": 128,
             "noise_modes": NOISE_MODES,
-            "rtol": {
-                "dopri5": [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
-                "bs32": [1e-3, 1e-4, 1e-5, 1e-6],
-            },
+            "rtol": {"dopri5": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "bs32": [1e-4, 1e-5]},
             "n_sweep": {
-                "spectral": [64, 96, 192],
-                "fd-periodic": [64, 256, 512, 1024],
+                "spectral": [96, 192],
+                "fd-periodic": [64, 256, 512],
                 "fd-closed": [64, 256, 512],
                 "fd-flow": [64, 256, 512],
             },
@@ -467,9 +466,10 @@ def plot(data: dict, out: Path) -> list[Path]:
                 ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
             elif i == 0 and j == 0 or (i == 2 and j == 0):
                 ax.legend(fontsize=6, ncol=2)
-    m = data.get("machine_start", {})
+    first = next((data[k] for k in "abc" if k in data), {})
+    m = first.get("machine_start", {})
     fig.suptitle(
-        f"Work-precision, commit {data.get('simulate_commit', {}).get('commit')} of simulate/, "
+        f"Work-precision, commit {first.get('simulate_commit', {}).get('commit')} of simulate/, "
         f"{m.get('cpu')} ({m.get('nproc')} cores, load {m.get('loadavg')}), "
         f"{data['protocol']['repeat']} repeats; errors below {FLOOR:g} drawn at it",
         fontsize=10,
@@ -539,33 +539,50 @@ def _count(proto: dict, only: set[str]) -> int:
     return n
 
 
-def simulate_all(proto: dict, only: set[str], progress: bool) -> dict:
+def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | None) -> dict:
+    """Run the studies in ``only``; the others are kept from ``previous`` (same protocol)."""
     from tqdm import tqdm
 
     from simulate.provenance import machine
 
+    data = {"protocol": proto}
+    if previous and previous.get("protocol") == json.loads(json.dumps(proto)):
+        data |= {k: previous[k] for k in "abc" if k in previous and k not in only}
     bar = tqdm(total=_count(proto, only), unit="run", disable=not progress)
     tick = lambda: bar.update(1)  # noqa: E731
-    start = time.perf_counter()
-    data = {"machine_start": machine(), "protocol": proto, "simulate_commit": _commit()}
     runners = {"a": study_linear, "b": study_field, "c": study_observables}
     for key in "abc":
         if key in only and proto[key]:
+            start, before = time.perf_counter(), machine()
             data[key] = runners[key](proto, tick)
+            data[key] |= {
+                "wall_s": time.perf_counter() - start,
+                "machine_start": before,
+                "machine_end": machine(),
+                "simulate_commit": _commit(),
+            }
     bar.close()
-    data["total_wall_s"] = time.perf_counter() - start
-    data["machine_end"] = machine()
+    data["total_wall_s"] = sum(data[k]["wall_s"] for k in "abc" if k in data)
     return data
 
 
 def _commit() -> dict:
+    """The commit of the ``simulate`` package imported (a checkout, or a snapshot
+    exported with ``git archive`` and a ``COMMIT`` file beside it)."""
+    import simulate
+
+    where = Path(simulate.__file__).resolve().parent.parent
+    if (where / "COMMIT").is_file():
+        return {"commit": (where / "COMMIT").read_text().strip(), "dirty": [], "path": str(where)}
+
     def git(*args):
-        done = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+        done = subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
         return done.stdout.strip()
 
     return {
         "commit": git("log", "-1", "--format=%h", "--", "simulate"),
         "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
+        "path": str(where),
     }
 
 
@@ -594,7 +611,8 @@ def main(argv: list[str] | None = None) -> int:
         proto = protocol(args.quick)
         if args.repeat:
             proto["repeat"] = args.repeat
-        data = simulate_all(proto, only, not args.quiet)
+        previous = json.loads(path.read_text()) if path.is_file() else None
+        data = simulate_all(proto, only, not args.quiet, previous)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
     paths = plot(data, args.output)
