@@ -1,0 +1,93 @@
+"""The Fig 4 script: ``--quick`` end to end (runs, resume, JSON keys, --plot-only), and
+the analysis helpers on known answers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+FIGURES = Path(__file__).resolve().parents[2] / "figures"
+sys.path.insert(0, str(FIGURES))
+
+import growth_runs  # noqa: E402
+
+
+def _quick(tmp_path: Path, *extra: str) -> dict:
+    out = tmp_path / "fig4.png"
+    argv = [sys.executable, str(FIGURES / "fig4_growth.py"), "--quick", "--quiet"]
+    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    for suffix in (".png", ".pdf", ".json"):
+        assert out.with_suffix(suffix).stat().st_size > 0
+    return json.loads(out.with_suffix(".json").read_text())
+
+
+def test_fig4_quick_runs_resumes_and_replots(tmp_path):
+    data = _quick(tmp_path, "--workers", "2")
+    runs = data["runs"]
+    assert {r["boundary"] for r in runs} == {"periodic", "closed"}
+    keys = {"boundary", "final_length_over_lambda_lin", "wave_size_over_lambda_lin", "n_waves",
+            "seed", "growth_rate_lambda_per_period"}  # fmt: skip
+    for r in runs:
+        assert keys <= set(r) and r["status"] == "ok"
+        assert r["growth_rate_lambda_per_period"] == 0.2
+    # a travelling mode-1 start in a periodic tube of at most lambda_lin stays one wave:
+    # the wave size is the tube length exactly (a Fourier mode)
+    for r in (r for r in runs if r["boundary"] == "periodic"):
+        assert r["n_waves"] == 1
+        assert r["wave_size_over_lambda_lin"] == pytest.approx(r["final_length_over_lambda_lin"])
+        assert 0.01 < r["max_abs_eps"] < 0.2 and r["osc_speed_um_per_s"] > 0.1
+    for r in (r for r in runs if r["boundary"] == "closed"):
+        assert 0.3 < r["wave_size_over_lambda_lin"] < 2.5
+    rates = data["L_lim_vs_rate"]
+    assert [r["growth_rate_lambda_per_period"] for r in rates] == [0.4, 0.2]
+    assert all(r["history"]["mode"] and r["history"]["tw_residual"] for r in rates)
+    # a rerun finds every record and runs nothing
+    files = sorted((tmp_path / "runs").glob("*.json"))
+    stamps = [f.stat().st_mtime_ns for f in files]
+    again = _quick(tmp_path)
+    assert [f.stat().st_mtime_ns for f in files] == stamps
+    assert again["runs"] == runs
+    replot = _quick(tmp_path, "--plot-only")
+    assert replot == again
+
+
+def _travelling(p: float, N: int = 64) -> np.ndarray:
+    z, t = np.arange(N) / N, np.arange(10) * 0.1
+    ph = 2 * np.pi * (z[None] - 0.37 * t[:, None])
+    wave = 0.05 * np.cos(ph) + 0.01 * np.cos(2 * ph + 0.3)
+    return wave + p * np.cos(2 * np.pi * (6 * z[None] + 2.1 * t[:, None]))
+
+
+def test_tw_residual_is_zero_for_a_travelling_wave_and_linear_in_a_perturbation():
+    assert growth_runs.tw_residual(_travelling(0.0)) < 1e-12
+    small, large = (
+        growth_runs.tw_residual(_travelling(1e-6)),
+        growth_runs.tw_residual(_travelling(1e-4)),
+    )
+    assert large / small == pytest.approx(100, rel=1e-3)
+
+
+def test_split_of_reads_the_first_mode_change_and_the_settled_count():
+    modes = [1] * 5 + [3, 4] + [5] * 12
+    h = {"mode": modes, "L_over_lambda_lin": list(np.arange(len(modes)) * 0.1 + 6.0)}
+    s = growth_runs.split_of(h)
+    assert s["L_split_over_lambda_lin"] == pytest.approx(6.5)
+    assert (s["first_mode"], s["n_waves_after"]) == (3, 5)
+    assert growth_runs.split_of({"mode": [1] * 5, "L_over_lambda_lin": [1.0] * 5}) is None
+
+
+def test_delay_fit_recovers_a_square_root_law():
+    v = np.array([0.016, 0.008, 0.004, 0.002])
+    rows = [{"growth_rate_lambda_per_period": x, "L_split_over_lambda_lin": 6.254 + 12 * x**0.5,
+             "split_during_growth": True} for x in v]  # fmt: skip
+    fit = growth_runs.delay_fit(rows)
+    assert fit["L_lim_intercept"] == pytest.approx(6.254, abs=1e-9)
+    assert fit["C_per_sqrt_rate"] == pytest.approx(12, rel=1e-9)
+    assert fit["exponent_of_L_split_minus_continuation"] == pytest.approx(0.5, abs=1e-3)
