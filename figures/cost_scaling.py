@@ -23,8 +23,9 @@ What it shows
     against 60 periods of the Fig 3 scene is in ``docs/work_precision.md``),
     6 noise modes per λ_lin (n = 32 holds 12), seed 0, one save at the end.  Median of
     ``--repeat`` (3) runs of :func:`simulate.run.run`.  Exponents are fitted
-    (least squares in log-log) over the upper half of each sweep, n >= 256
-    (L >= 4 λ_lin), where the per-call overhead no longer dominates.
+    (least squares in log-log) over the last three points of each sweep, where
+    the fixed per-call overhead (about 0.4 ms, Python and numpy dispatch) matters
+    least; with the cut-off n goes to 65536 to reach the arithmetic's own scaling.
 
 Command
     ``python figures/cost_scaling.py`` writes ``cost_scaling.json`` and
@@ -71,21 +72,19 @@ def protocol(quick: bool) -> dict:
                 ("fd", "resolve"): [128, 512],
             },
             "lengths": {"spectral": [1, 2], "fd": [1, 2]},
-            "fit_from_n": 64,
-            "fit_from_length": 1,
+            "fit_points": 2,
         }
     return {
         "repeat": 3,
         "periods": 2,
         "n": {
-            ("spectral", "cutoff"): [32, 64, 128, 256, 512, 1024, 2048, 4096],
-            ("fd", "cutoff"): [32, 64, 128, 256, 512, 1024, 2048, 4096],
+            ("spectral", "cutoff"): [2**k for k in range(5, 17)],
+            ("fd", "cutoff"): [2**k for k in range(5, 17)],
             ("spectral", "resolve"): [32, 64, 128, 256, 512],
             ("fd", "resolve"): [32, 64, 128, 256, 512, 1024],
         },
         "lengths": {"spectral": [1, 2, 4, 8, 16], "fd": [1, 2, 4, 8, 16]},
-        "fit_from_n": 256,
-        "fit_from_length": 4,
+        "fit_points": 3,
     }
 
 
@@ -139,6 +138,7 @@ def measure(method: str, reg: str, n: int, length: float, rtol: float, proto: di
         "rejected_per_period": work["rejected"] / P,
         "nfev_per_period": work["nfev"] / P,
         "wall_per_rhs_s": wall / work["nfev"],
+        "cg_iterations_per_rhs": work.get("cg_iterations", 0) / work["nfev"],
     }
 
 
@@ -192,19 +192,17 @@ def _slope(x, y) -> float | None:
 
 
 def fits(data: dict) -> list[dict]:
-    """Fitted exponents of wall/period, RHS cost and RHS calls/period over the upper sweep."""
+    """Fitted exponents of wall/period, RHS cost and RHS calls/period over the last
+    ``fit_points`` points of each sweep (where the per-call overhead matters least)."""
     proto = data["protocol"]
     out = []
-    for sweep, key, lo in (
-        ("n", "n", proto["fit_from_n"]),
-        ("length", "length_over_lambda_lin", proto["fit_from_length"]),
-    ):
+    for sweep, key in (("n", "n"), ("length", "length_over_lambda_lin")):
         combos = {
             (r["method"], r["regularisation"]) for r in data["records"] if r["sweep"] == sweep
         }
         for m, reg in sorted(combos):
             for rtol in RTOLS:
-                rs = [r for r in _series(data, sweep, m, reg, rtol) if r[key] >= lo]
+                rs = _series(data, sweep, m, reg, rtol)[-proto["fit_points"] :]
                 x = [r[key] for r in rs]
                 out.append(
                     {
@@ -336,7 +334,7 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def report(data: dict) -> str:
     """The fitted exponents and the stability-limited points, as text."""
-    lines = ["fitted exponents (d log y / d log x over the upper sweep):"]
+    lines = [f"fitted exponents (d log y / d log x, last {data['protocol']['fit_points']} points):"]
     for f in data["fits"]:
 
         def fmt(v):
@@ -347,6 +345,16 @@ def report(data: dict) -> str:
             f"wall/period {fmt(f['wall_per_period'])}  wall/RHS {fmt(f['wall_per_rhs'])}  "
             f"RHS/period {fmt(f['nfev_per_period'])}  over {f['range']}"
         )
+    lines.append("wall per RHS call [ms] (CG iterations per call) at rtol 1e-6:")
+    for sweep in ("n", "length"):
+        for m, reg in STYLE:
+            rs = _series(data, sweep, m, reg, RTOLS[1])
+            if rs:
+                cells = [
+                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} ({r['cg_iterations_per_rhs']:.1f})"
+                    for r in rs
+                ]
+                lines.append(f"  {sweep:6s} {m:8s} {reg:7s} " + ", ".join(cells))
     lines.append("steps per period at rtol 1e-4 | 1e-6 (rejected), ratio:")
     for s in stability_limited(data):
         x = s["n"] if s["sweep"] == "n" else f"L={s['length_over_lambda_lin']:g}"
