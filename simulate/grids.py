@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .elliptic import pcg_fourier, solve_cyclic_tridiagonal, solve_tridiagonal
+from .elliptic import CyclicSPD, parseval_dot, pcg, solve_tridiagonal
 
 __all__ = ["SpectralGrid", "FDGrid", "BOUNDARIES"]
 
@@ -42,6 +42,33 @@ BOUNDARIES = ("periodic", "closed", "sealed", "flow")
 
 def _mode_numbers(n: int) -> np.ndarray:
     return np.arange(n // 2 + 1, dtype=float)
+
+
+def _next(f):
+    """``f[..., i + 1]`` on a periodic grid (cheaper than ``np.roll``)."""
+    return np.concatenate((f[..., 1:], f[..., :1]), axis=-1)
+
+
+def _prev(f):
+    """``f[..., i - 1]`` on a periodic grid."""
+    return np.concatenate((f[..., -1:], f[..., :-1]), axis=-1)
+
+
+class _MaskCache:
+    """The last projection mask and the lengths it was made for (a tube that does
+    not grow asks for the same mask at every stage)."""
+
+    def __init__(self, make):
+        self.make = make
+        self.key = None
+        self.value = None
+
+    def __call__(self, L):
+        L = np.asarray(L, dtype=float).reshape(-1, 1)
+        key = L.tobytes()
+        if key != self.key:
+            self.key, self.value = key, self.make(L)
+        return self.value
 
 
 @dataclass
@@ -62,6 +89,8 @@ class SpectralGrid:
         self._ik_unit = 2j * math.pi * self._m
         self._ik_unit[-1] = 0.0  # the Nyquist mode has no derivative
         self.iterations = 0
+        self._mask = _MaskCache(self._make_mask)
+        self._dot = None
 
     def nodes(self, L):
         return np.asarray(L).reshape(-1, 1) * np.arange(self.n) / self.n
@@ -81,31 +110,93 @@ class SpectralGrid:
     def div(self, F, L, left=None, right=None):
         return self._d(F, L)
 
-    def mask(self, L) -> np.ndarray:
-        keep = np.ones((np.asarray(L).reshape(-1, 1).shape[0], self._m.size), dtype=bool)
+    def _make_mask(self, L) -> np.ndarray:
+        keep = np.ones((L.shape[0], self._m.size), dtype=bool)
         if self.dealias:
             keep &= self._m <= self.n // 3
         if math.isfinite(self.k_cut):
             keep &= self.wavenumbers(L) <= self.k_cut
         return keep
 
+    def mask(self, L) -> np.ndarray:
+        return self._mask(L).copy()
+
     def project(self, f, L):
         """Remove masked modes from ``f`` of shape ``(M, ..., n)``."""
-        keep = self.mask(L)
+        keep = self._mask(L)
         shape = (keep.shape[0],) + (1,) * (f.ndim - 2) + (keep.shape[1],)
         return np.fft.irfft(np.fft.rfft(f) * keep.reshape(shape), n=self.n)
 
     def solve_stress(self, c, m, rhs, L, guess, q_left=None):
-        """Solve ``c s - d/dz(m ds/dz) = rhs`` by Fourier-preconditioned CG."""
+        """Solve ``c s - d/dz(m ds/dz) = rhs`` by preconditioned CG.
 
-        def apply(s):
-            return c * s - self._d(m * self._d(s, L), L)
+        The preconditioner is the same operator with the coefficients replaced
+        by their means, which is diagonal in Fourier space, so CG runs on the
+        Fourier coefficients (two FFT calls per iteration, the real-space inner
+        product by Parseval).  For deformations of ten percent ``m`` varies by a
+        factor of about 1.6, which bounds the preconditioned condition number,
+        and CG converges to ``rtol`` in about ten iterations from a warm start
+        (alternatives measured: :mod:`simulate.elliptic`).
+        """
+        return self._irfft(self._solve_hat(c, m, np.fft.rfft(rhs), L, guess))
+
+    def _irfft(self, f_hat):
+        return np.fft.irfft(f_hat, n=self.n)
+
+    def _solve_hat(self, c, m, rhs_hat, L, guess):
+        """The ``rfft`` of the stress from that of the right-hand side."""
+        L = np.asarray(L).reshape(-1, 1)
+        ik = self._ik_unit / L
+        n = self.n
+        M = rhs_hat.shape[0]
+        both = np.empty((M, 2, self._m.size), dtype=complex)
+        cm = np.stack([c, m], axis=1)
+
+        def apply(s_hat):
+            both[:, 0] = s_hat
+            np.multiply(s_hat, ik, out=both[:, 1])
+            real = np.fft.irfft(both, n=n)  # s and ds/dz
+            real *= cm
+            back = np.fft.rfft(real)  # c s and m ds/dz
+            out = back[:, 0]
+            out -= ik * back[:, 1]
+            return out
 
         k2 = (2 * math.pi * self._m / L) ** 2
         symbol = c.mean(axis=-1, keepdims=True) + m.mean(axis=-1, keepdims=True) * k2
-        x, its = pcg_fourier(apply, rhs, guess, symbol, rtol=self.rtol)
+        if self._dot is None:
+            self._dot = parseval_dot(n)
+        x, its = pcg(
+            apply,
+            rhs_hat,
+            np.fft.rfft(guess),
+            lambda r: r / symbol,
+            rtol=self.rtol,
+            dot=self._dot,
+        )
         self.iterations += its
         return x
+
+    def stress_flux(self, c, m, P, L, guess, q_left=None):
+        """The total stress and the volume flux ``q = -m ds/dz`` (at the nodes)."""
+        s_hat = self._solve_hat(c, m, np.fft.rfft(c * P), L, guess)
+        ik = self._ik_unit / np.asarray(L).reshape(-1, 1)
+        sigma, ds = np.fft.irfft(np.stack([s_hat, ik * s_hat], axis=1), n=self.n).transpose(1, 0, 2)
+        return sigma, -m * ds
+
+    def tendencies(self, q, R, F, L, q_left=None, chem_left=None):
+        """``project([-dq/dz, R - dF/dz])`` in Fourier space (one FFT pair for both)."""
+        parts = [q, R] if F is None else [q, R, F]
+        X = np.fft.rfft(np.stack(parts, axis=1))
+        ik = self._ik_unit / np.asarray(L).reshape(-1, 1)
+        out = np.empty((X.shape[0], 2, X.shape[-1]), dtype=complex)
+        np.multiply(X[:, 0], -ik, out=out[:, 0])
+        if F is None:
+            out[:, 1] = X[:, 1]
+        else:
+            np.subtract(X[:, 1], ik * X[:, 2], out=out[:, 1])
+        out *= self._mask(L)[:, None, :]
+        return np.fft.irfft(out, n=self.n)
 
     def dirichlet(self, dy):
         return dy
@@ -131,6 +222,7 @@ class FDGrid:
         # Which ends hold their values (Dirichlet) and which get a flux.
         self.fixed_left = self.boundary == "closed"
         self.fixed_right = self.boundary in ("closed", "flow")
+        self._keep = _MaskCache(self._make_keep)
 
     def nodes(self, L):
         return np.asarray(L).reshape(-1, 1) * np.arange(self.size) / self.n
@@ -140,12 +232,12 @@ class FDGrid:
 
     def to_faces(self, f):
         if self.periodic:
-            return 0.5 * (f + np.roll(f, -1, axis=-1))
+            return 0.5 * (f + _next(f))
         return 0.5 * (f[..., 1:] + f[..., :-1])
 
     def grad(self, f, L):
         if self.periodic:
-            return (np.roll(f, -1, axis=-1) - f) / self._dz(L)
+            return (_next(f) - f) / self._dz(L)
         return (f[..., 1:] - f[..., :-1]) / self._dz(L)
 
     def div(self, F, L, left=None, right=None):
@@ -153,7 +245,7 @@ class FDGrid:
         the fluxes through the ends (ignored at fixed ends)."""
         dz = self._dz(L)
         if self.periodic:
-            return (F - np.roll(F, 1, axis=-1)) / dz
+            return (F - _prev(F)) / dz
         out = np.zeros(F.shape[:-1] + (self.size,))
         out[..., 1:-1] = (F[..., 1:] - F[..., :-1]) / dz
         if not self.fixed_left:
@@ -177,13 +269,13 @@ class FDGrid:
         (``s = P``); at a flux end the half cell balances the imposed flux
         ``q_left`` (zero for ``sealed``).
         """
-        dz2 = self._dz(L) ** 2
-        mf = self.to_faces(m) / dz2
+        return self._solve(c, self.to_faces(m), rhs, L, q_left)
+
+    def _solve(self, c, m_faces, rhs, L, q_left=None):
+        dz = self._dz(L)
+        mf = m_faces / (dz * dz)
         if self.periodic:
-            lower = -np.roll(mf, 1, axis=-1)
-            upper = -mf
-            diag = c + mf + np.roll(mf, 1, axis=-1)
-            return solve_cyclic_tridiagonal(lower, diag, upper, rhs)
+            return CyclicSPD(c + mf + _prev(mf), -mf).solve(rhs)
         M = rhs.shape[0]
         lower = np.zeros((M, self.size))
         upper = np.zeros((M, self.size))
@@ -192,17 +284,32 @@ class FDGrid:
         diag = c.copy()
         diag[:, 1:-1] += mf[:, :-1] + mf[:, 1:]
         b = rhs.copy()
-        if self.fixed_left:
-            pass  # row 0: c s = rhs
-        else:
+        if not self.fixed_left:  # a fixed row 0 reads c s = rhs
             upper[:, 0] = -2 * mf[:, 0]
             diag[:, 0] += 2 * mf[:, 0]
             if q_left is not None:
-                b[:, 0] += 2 * q_left / self._dz(L)[:, 0]
+                b[:, 0] += 2 * q_left / dz[:, 0]
         if not self.fixed_right:
             lower[:, -1] = -2 * mf[:, -1]
             diag[:, -1] += 2 * mf[:, -1]
         return solve_tridiagonal(lower, diag, upper, b)
+
+    def stress_flux(self, c, m, P, L, guess=None, q_left=None):
+        """The total stress at the nodes and the volume flux ``q = -m ds/dz`` on the faces."""
+        m_faces = self.to_faces(m)
+        sigma = self._solve(c, m_faces, c * P, L, q_left)
+        return sigma, -m_faces * self.grad(sigma, L)
+
+    def tendencies(self, q, R, F, L, q_left=None, chem_left=None):
+        """``[-dq/dz, R - dF/dz]``, projected (the cut-off) and with the fixed ends held."""
+        out = np.empty((q.shape[0], 2, self.size))
+        out[:, 0] = self.div(q, L, left=q_left)
+        np.negative(out[:, 0], out=out[:, 0])
+        if F is None:
+            out[:, 1] = R
+        else:
+            np.subtract(R, self.div(F, L, left=chem_left), out=out[:, 1])
+        return self.dirichlet(self.project(out, L))
 
     # -- the cut-off projection -------------------------------------------------
     def _extend(self, f):
@@ -219,14 +326,27 @@ class FDGrid:
         full = np.concatenate([half, -f[..., :1], half[..., 1:][..., ::-1]], axis=-1)
         return full, 4
 
+    def _extension_factor(self) -> int:
+        if self.periodic:
+            return 1
+        return 2 if self.fixed_left == self.fixed_right else 4
+
+    def _make_keep(self, L):
+        """The modes of the extension the cut-off keeps; ``None`` if it keeps them all."""
+        factor = self._extension_factor()
+        n_ext = factor * self.n
+        k = 2 * math.pi * _mode_numbers(n_ext) / (factor * L)
+        keep = k <= self.k_cut
+        return None if keep.all() else keep
+
     def project(self, f, L):
         if not math.isfinite(self.k_cut):
             return f
-        ext, factor = self._extend(f)
+        keep = self._keep(L)
+        if keep is None:  # the cut-off is above every mode of the grid: nothing to remove
+            return f
+        ext, _ = self._extend(f)
         n_ext = ext.shape[-1]
-        m = _mode_numbers(n_ext)
-        k = 2 * math.pi * m / (factor * np.asarray(L).reshape(-1, 1))
-        keep = k <= self.k_cut
         shape = (keep.shape[0],) + (1,) * (f.ndim - 2) + (keep.shape[1],)
         out = np.fft.irfft(np.fft.rfft(ext) * keep.reshape(shape), n=n_ext)
         return out[..., : self.size]

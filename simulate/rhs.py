@@ -54,16 +54,16 @@ class RightHandSide:
 
     def stress_and_flux(self, t, y, L):
         """Total stress at the nodes, volume flux on the faces and the inflow."""
-        T, grid = self.terms, self.grid
         eps, g = fields(y)
+        return self._mechanics(t, eps, g, L)
+
+    def _mechanics(self, t, eps, g, L):
+        T = self.terms
         P = T.stress(eps, g)
-        m = T.mobility(eps)
-        c = T.viscous(eps)
         q_left = self.inflow(t) if self.inflow is not None else None
         guess = self._guess if self._guess is not None and self._guess.shape == P.shape else P
-        sigma = grid.solve_stress(c, m, c * P, L, guess, q_left)
+        sigma, q = self.grid.stress_flux(T.viscous(eps), T.mobility(eps), P, L, guess, q_left)
         self._guess = sigma
-        q = -grid.to_faces(m) * grid.grad(sigma, L)
         return sigma, q, q_left
 
     def __call__(self, t, y, L):
@@ -72,7 +72,8 @@ class RightHandSide:
         # a radius through zero).  Such members get NaN tendencies, so the
         # stepper rejects the step or, at fixed steps, fails that member with a
         # message, instead of the elliptic solver failing for the whole batch.
-        bad = ~np.all(np.isfinite(y) & (y[:, :1] > 0), axis=(1, 2))
+        # (min(A) > 0 is False for NaN; a sum is finite only if every term is.)
+        bad = ~(y[:, 0].min(axis=-1) > 0) | ~np.isfinite(y[:, 1].sum(axis=-1))
         if bad.any():
             y = y.copy()
             y[bad] = 1.0
@@ -83,13 +84,13 @@ class RightHandSide:
 
     def _tendencies(self, t, y, L):
         T, grid = self.terms, self.grid
-        eps, g = fields(y)
-        A = y[:, 0]
-        _, q, q_left = self.stress_and_flux(t, y, L)
-        dA = -grid.div(q, L, left=q_left)
+        A, g = y[:, 0], y[:, 1]
+        eps = np.sqrt(A)
+        eps -= 1.0
+        _, q, q_left = self._mechanics(t, eps, g, L)
 
         ct = g / A  # c / c*
-        F = 0.0
+        F = None
         chem_left = None
         if T.advects:
             F = grid.to_faces(ct) * q
@@ -99,9 +100,6 @@ class RightHandSide:
         if T.dispersivity is not None:
             Af = grid.to_faces(A)
             D = T.dispersivity(q * q / Af)
-            F = F - D * Af * grid.grad(ct, L)
-        dg = T.reaction(eps, g)
-        if T.advects or T.dispersivity is not None:
-            dg = dg - grid.div(F, L, left=chem_left)
-        dy = np.stack([dA, dg], axis=1)
-        return grid.dirichlet(grid.project(dy, L))
+            diffusive = D * Af * grid.grad(ct, L)
+            F = -diffusive if F is None else F - diffusive
+        return grid.tendencies(q, T.reaction(eps, g), F, L, q_left, chem_left)

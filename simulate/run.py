@@ -189,16 +189,14 @@ RADIUS_FLOOR = 1e-3
 
 def _check(grid, L_of_t):
     def check(t, y):
-        out = []
-        for i in range(y.shape[0]):
-            A = y[i, 0]
-            bad = np.flatnonzero(~(A > RADIUS_FLOOR**2))
-            if bad.size:
-                z = float(grid.nodes(L_of_t(t[i : i + 1]))[0, bad[0]])
-                where = f"at z = {z:.4g} m, t = {t[i]:.6g} s"
-                out.append(f"radius reached zero (a < {RADIUS_FLOOR:g} a*) {where}")
-            else:
-                out.append(None)
+        # one vectorised test for the batch; a message only for members that fail
+        low = ~(y[:, 0] > RADIUS_FLOOR**2)
+        out: list[str | None] = [None] * y.shape[0]
+        for i in np.flatnonzero(low.any(axis=1)):
+            j = int(np.argmax(low[i]))
+            z = float(grid.nodes(L_of_t(t[i : i + 1]))[0, j])
+            where = f"at z = {z:.4g} m, t = {t[i]:.6g} s"
+            out[i] = f"radius reached zero (a < {RADIUS_FLOOR:g} a*) {where}"
         return out
 
     return check
@@ -350,8 +348,7 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             method=nu.stepper,
             rtol=nu.rtol,
             atol=nu.atol,
-            dt=nu.dt_s,
-            dt0=min(scene.run.save_every_s, (scene.period_s or 100.0) / 50),
+            dt=nu.dt_s,  # without it, the first step from Hairer's estimate
             check=_check(grid, length),
             progress=report,
         )

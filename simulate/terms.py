@@ -99,7 +99,7 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
 
     pieces: list[Callable[[Array, Array], Array]] = [lambda eps, g: p.E * eps]
     if "nonlinear_elasticity" in effects and p.kappa:
-        pieces.append(lambda eps, g: p.kappa * eps**3)
+        pieces.append(lambda eps, g: p.kappa * (eps * eps * eps))  # not eps**3: pow is slow
     if "strain_softening" in effects:
         pieces.append(lambda eps, g: p.sigma0 * activation(eps, g) * (1 - eps / p.eps_sigma))
     else:
@@ -114,7 +114,9 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
     m0 = p.a**2 / (8 * p.mu)
 
     def mobility(eps):
-        return m0 * (1 + eps) ** 4
+        s = (1 + eps) ** 2  # squared twice: ** 4 would call the slow general pow
+        s *= s
+        return m0 * s
 
     def viscous(eps):
         return (2 / p.eta) * (1 + eps)
