@@ -34,16 +34,7 @@ are below :math:`1/\mathrm{s}` at the cut-off), so an explicit pair is the
 cheapest choice; at very fine grids the step becomes stability-limited and
 the controller shows it as a step size independent of ``rtol``.
 
-Tableaux and continuous extensions (coefficients as data, with their source):
-
-* ``dopri5``: Dormand & Prince (1980), *J. Comput. Appl. Math.* 6, 19--26;
-  order 5 with an embedded order-4 error estimate, FSAL.  Dense output: the
-  order-4 continuous extension of Shampine (1986), *Math. Comp.* 46, 135--150,
-  in the form of Hairer, Nørsett & Wanner, *Solving ODEs I*, II.6 and their
-  code DOPRI5 (``CONTD5``, coefficients ``d``).
-* ``bs32``: Bogacki & Shampine (1989), *Appl. Math. Lett.* 2, 321--325;
-  order 3 with an embedded order-2 estimate, FSAL.  Dense output: the cubic
-  Hermite interpolant of the end values and slopes (order 3).
+The pairs, their continuous extensions and their sources: :mod:`simulate.tableaux`.
 """
 
 from __future__ import annotations
@@ -53,6 +44,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .tableaux import TABLEAUX, Tableau, combine, dense_output
 
 __all__ = [
     "Tableau",
@@ -64,75 +57,6 @@ __all__ = [
     "initial_step",
 ]
 
-
-@dataclass(frozen=True)
-class Tableau:
-    """Butcher tableau of an explicit embedded pair (``b`` the propagated weights).
-
-    ``dense`` holds the coefficients of the continuous extension (``None``:
-    cubic Hermite); ``beta`` is the PI controller's gain on the previous error.
-    """
-
-    name: str
-    order: int
-    c: tuple[float, ...]
-    a: tuple[tuple[float, ...], ...]
-    b: tuple[float, ...]
-    b_hat: tuple[float, ...]
-    fsal: bool
-    dense: tuple[float, ...] | None = None
-    beta: float = 0.04
-
-
-TABLEAUX: dict[str, Tableau] = {
-    "dopri5": Tableau(
-        name="dopri5",
-        order=5,
-        c=(0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0),
-        a=(
-            (),
-            (1 / 5,),
-            (3 / 40, 9 / 40),
-            (44 / 45, -56 / 15, 32 / 9),
-            (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-            (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-            (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
-        ),
-        b=(35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0),
-        b_hat=(
-            5179 / 57600,
-            0.0,
-            7571 / 16695,
-            393 / 640,
-            -92097 / 339200,
-            187 / 2100,
-            1 / 40,
-        ),
-        fsal=True,
-        # Shampine's continuous extension as in DOPRI5's CONTD5: d1..d7 (d2 = 0).
-        dense=(
-            -12715105075 / 11282082432,
-            0.0,
-            87487479700 / 32700410799,
-            -10690763975 / 1880347072,
-            701980252875 / 199316789632,
-            -1453857185 / 822651844,
-            69997945 / 29380423,
-        ),
-        beta=0.04,
-    ),
-    "bs32": Tableau(
-        name="bs32",
-        order=3,
-        c=(0.0, 1 / 2, 3 / 4, 1.0),
-        a=((), (1 / 2,), (0.0, 3 / 4), (2 / 9, 1 / 3, 4 / 9)),
-        b=(2 / 9, 1 / 3, 4 / 9, 0.0),
-        b_hat=(7 / 24, 1 / 4, 1 / 3, 1 / 8),
-        fsal=True,
-        dense=None,
-        beta=0.04,
-    ),
-}
 
 # Step-size factor limits and safety factor of Hairer's DOPRI5.
 _SAFE, _FAC_MIN, _FAC_MAX = 0.9, 0.2, 10.0
@@ -175,19 +99,6 @@ def _rms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", flat, flat) / flat.shape[1])
 
 
-def _combine(coeffs, ks):
-    """``sum_j coeffs[j] * ks[j]`` over the nonzero coefficients, in one buffer."""
-    out = None
-    for cj, kj in zip(coeffs, ks, strict=False):
-        if cj == 0.0:
-            continue
-        if out is None:
-            out = cj * kj
-        else:
-            out += cj * kj
-    return out
-
-
 def _bcast(v: np.ndarray) -> np.ndarray:
     return v[:, None, None]
 
@@ -211,19 +122,6 @@ def initial_step(rhs, t0, y0, f0, length, order, rtol, atol, h_max):
         )
     h1 = np.where(np.isfinite(h1), h1, h0 * 1e-3)
     return np.minimum(np.minimum(100 * h0, h1), h_max)
-
-
-def _dense(tab: Tableau, theta, h, y0, y1, ks, f1):
-    """The continuous extension at ``t0 + theta h`` (``theta``, ``h`` shape ``(M,)``)."""
-    th = _bcast(theta)
-    hb = _bcast(h)
-    dy = y1 - y0
-    if tab.dense is None:  # cubic Hermite on (y0, f0), (y1, f1)
-        return y0 + th * (dy + (th - 1) * ((1 - 2 * th) * dy + hb * ((th - 1) * ks[0] + th * f1)))
-    r3 = hb * ks[0] - dy
-    r4 = dy - hb * f1 - r3
-    r5 = hb * _combine(tab.dense, ks)
-    return y0 + th * (dy + (1 - th) * (r3 + th * (r4 + (1 - th) * r5)))
 
 
 def integrate(
@@ -316,7 +214,7 @@ def integrate(
         hb = _bcast(ha)
         ks = [f]
         for s_i in range(1, len(tab.c)):
-            incr = _combine(a[s_i], ks)
+            incr = combine(a[s_i], ks)
             incr *= hb
             incr += y
             ts = t + tab.c[s_i] * ha
@@ -326,7 +224,7 @@ def integrate(
             y_new = incr  # the last stage is evaluated at the propagated solution
             f_new = ks[-1]
         else:
-            y_new = _combine(b, ks)
+            y_new = combine(b, ks)
             y_new *= hb
             y_new += y
             f_new = rhs(t + ha, y_new, length(t + ha))
@@ -334,7 +232,7 @@ def integrate(
 
         finite = np.all(np.isfinite(y_new.reshape(idx.size, -1)), axis=1)
         if dt is None:
-            err_vec = _combine(e, ks)
+            err_vec = combine(e, ks)
             err_vec *= hb
             scale = np.maximum(np.abs(y), np.abs(np.where(np.isfinite(y_new), y_new, 0.0)))
             scale *= rtol
@@ -402,7 +300,7 @@ def integrate(
             if at_end.all():
                 val = y[rows]
             else:
-                val = _dense(
+                val = dense_output(
                     tab,
                     theta,
                     ha[rows],
