@@ -39,6 +39,7 @@ __all__ = [
     "solve_tridiagonal",
     "solve_cyclic_tridiagonal",
     "CyclicSPD",
+    "solve_cyclic_spd",
     "pcg",
     "pcg_fourier",
     "parseval_dot",
@@ -134,6 +135,37 @@ class CyclicSPD:
         y = self._tri(f)
         y -= (self._dot_w(y) / self.denom)[:, None] * self.z
         return y
+
+
+def solve_cyclic_spd(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """One-shot :class:`CyclicSPD` solve: factorisation and both right-hand sides
+    (``rhs`` and the Sherman--Morrison vector) in one LAPACK ``ptsv`` call."""
+    M, n = diag.shape
+    gamma = -diag[:, 0]
+    a = off[:, -1]
+    d = diag.copy()
+    d[:, 0] *= 2.0
+    d[:, -1] += a * a / diag[:, 0]
+    e = off.copy()
+    e[:, -1] = 0.0  # no coupling between members
+    b = np.zeros((2, M, n))
+    b[0] = rhs
+    b[1, :, 0] = gamma
+    b[1, :, -1] = a
+    *_, x, info = lapack.dptsv(
+        d.reshape(-1),
+        e.reshape(-1)[:-1],
+        b.reshape(2, -1).T,
+        overwrite_d=1,
+        overwrite_e=1,
+        overwrite_b=1,
+    )
+    if info != 0:
+        raise EllipticError(f"tridiagonal solve failed (LAPACK info {info})")
+    y, z = x.T.reshape(2, M, n)
+    wy = gamma * y[:, 0] + a * y[:, -1]
+    wz = gamma * z[:, 0] + a * z[:, -1]
+    return y - (wy / (gamma + wz))[:, None] * z
 
 
 def solve_cyclic_tridiagonal(lower, diag, upper, rhs):

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .elliptic import CyclicSPD, parseval_dot, pcg, solve_tridiagonal
+from .elliptic import parseval_dot, pcg, solve_cyclic_spd, solve_tridiagonal
 
 __all__ = ["SpectralGrid", "FDGrid", "BOUNDARIES"]
 
@@ -275,7 +275,7 @@ class FDGrid:
         dz = self._dz(L)
         mf = m_faces / (dz * dz)
         if self.periodic:
-            return CyclicSPD(c + mf + _prev(mf), -mf).solve(rhs)
+            return solve_cyclic_spd(c + mf + _prev(mf), -mf, rhs)
         M = rhs.shape[0]
         lower = np.zeros((M, self.size))
         upper = np.zeros((M, self.size))

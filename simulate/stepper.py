@@ -230,15 +230,18 @@ def integrate(
             f_new = rhs(t + ha, y_new, length(t + ha))
             stats.nfev += 1
 
-        finite = np.all(np.isfinite(y_new.reshape(idx.size, -1)), axis=1)
         if dt is None:
             err_vec = combine(e, ks)
             err_vec *= hb
-            scale = np.maximum(np.abs(y), np.abs(np.where(np.isfinite(y_new), y_new, 0.0)))
-            scale *= rtol
-            scale += atol
-            err_vec /= scale
-            err = np.where(finite, _rms(err_vec), np.inf)
+            # A non-finite stage makes err NaN (it propagates), which rejects.
+            with np.errstate(invalid="ignore", over="ignore"):
+                scale = np.abs(y_new)
+                np.maximum(scale, np.abs(y), out=scale)
+                scale *= rtol
+                scale += atol
+                err_vec /= scale
+                err = _rms(err_vec)
+            err[~np.isfinite(err)] = np.inf
             accept = err <= 1.0
             with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
                 fac11 = err**expo
@@ -253,7 +256,7 @@ def integrate(
             err_prev = np.where(accept, np.maximum(err, 1e-4), err_prev)
             was_rejected = ~accept
         else:
-            accept = finite
+            accept = np.isfinite(y_new.reshape(idx.size, -1).sum(axis=1))
         all_accepted = bool(accept.all())
         stats.steps[idx[accept]] += 1
         stats.rejected[idx[~accept]] += 1
