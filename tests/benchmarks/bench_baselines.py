@@ -43,7 +43,9 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import solve_banded
 
 TARGET = 1e-3
-RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+#: half-decades, the same for every method (a decade sweep charged a method for up to 10x
+#: too tight a tolerance)
+RTOLS = tuple(float(f"{10 ** (-x / 2):.3g}") for x in range(6, 17))  # 1e-3 ... 1e-8
 
 JACOBIAN_NOTE = """\
 Jacobian: the semi-discrete system is y' = f(y) with y = (A, g), 2n = 256 unknowns.
@@ -279,7 +281,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     repeat = 1 if args.quick else args.repeat
-    rtols = RTOLS[1:4] if args.quick else RTOLS
+    rtols = RTOLS[2:9:2] if args.quick else RTOLS
 
     from simulate.initial import initial_state
     from simulate.provenance import machine
@@ -335,6 +337,22 @@ def main(argv=None) -> None:
     for _ in range(reps):
         ours_rhs(np.zeros(1), y_init, np.array([[L]]))
     print(f"  ours fd RHS: {1e6 * (time.perf_counter() - t0) / reps:.1f} us/call")
+    # the spectral RHS on the states of a run (a repeated state would give CG a perfect guess)
+    from simulate.run import run
+
+    sp_scene = scene_for("spectral", 10, 1e-6)
+    sp_run = run(sp_scene)
+    _, sp_rhs = build_solver(sp_scene)
+    states = np.stack([(1 + sp_run.eps) ** 2, sp_run.c * (1 + sp_run.eps) ** 2], axis=1)
+    sp_rhs.grid.iterations = 0
+    t0 = time.perf_counter()
+    for s in states:
+        sp_rhs(np.zeros(1), s[None], np.array([[L]]))
+    print(
+        f"  ours spectral RHS: {1e6 * (time.perf_counter() - t0) / len(states):.1f} us/call "
+        f"({sp_rhs.grid.iterations / len(states):.1f} CG iterations; states 1/10 period apart, "
+        f"so a worse warm start than in a run)"
+    )
     print()
     print(JACOBIAN_NOTE)
     print()
@@ -379,7 +397,7 @@ def main(argv=None) -> None:
 
     # 3. accuracy sweep at 10 periods
     print("accuracy at 10 periods: relative L2 error of eps (wall s, nfev)")
-    print(f"{'method':23s}" + "".join(f"{'rtol ' + format(r, 'g'):>26s}" for r in rtols))
+    print(f"{'method':23s}" + "".join(f"{'rtol ' + format(r, '.3g'):>26s}" for r in rtols))
     errs: dict[str, dict[float, float]] = {}
     for label, kind, which in methods:
         ref = {"spectral": ref_sp, "fd-cutoff": ref_fc}.get(which, ref_fd)
@@ -426,13 +444,13 @@ def main(argv=None) -> None:
             )
         )
     hdr = (
-        f"{'method':23s} {'rtol':>6s} {'err@10':>9s} {'wall10 s':>9s} {'nfev10':>7s} "
+        f"{'method':23s} {'rtol':>8s} {'err@10':>9s} {'wall10 s':>9s} {'nfev10':>7s} "
         f"{'wall60 s':>9s} {'nfev60':>7s}"
     )
     print(hdr)
     for label, rtol, e, w10, nf10, w60, nf60, status in rows:
         print(
-            f"{label:23s} {rtol:6.0e} {e:9.2e} {w10:9.3f} {nf10:7d} {w60:9.3f} {nf60:7d}"
+            f"{label:23s} {rtol:8.3g} {e:9.2e} {w10:9.3f} {nf10:7d} {w60:9.3f} {nf60:7d}"
             + ("" if status == "ok" else f"  {status}")
         )
     print()

@@ -5,7 +5,8 @@ periods, seeds 0..M-1, for the spectral and the finite-volume solver; prints
 the median wall time over ``--repeat`` repetitions, the cost per run and the
 ratio to M = 1, measured side by side in one process.
 
-    python tests/benchmarks/bench_batch.py [--periods 10] [--repeat 3] [--sizes 1,8,32]
+    python tests/benchmarks/bench_batch.py [--periods 10] [--repeat 3] [--sizes 1,8,32,128,300]
+        [--methods spectral,fd]
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--periods", type=float, default=10)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--sizes", default="1,8,32")
+    ap.add_argument("--sizes", default="1,8,32,128,300")
+    ap.add_argument("--methods", default="spectral,fd")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
     info = machine()
@@ -52,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
         f"Python {info['python']}, numpy {info['numpy']}"
     )
     print(f"{'solver':<10} {'M':>4} {'median s':>9} {'per run s':>10} {'speed-up':>9} {'nfev':>6}")
-    for method in ("spectral", "fd"):
+    for method in args.methods.split(","):
         scene = load_scene("fig3", [f"run.periods={args.periods}", f'numerics.method="{method}"'])
         base = None
         for M in sizes:
