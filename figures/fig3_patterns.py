@@ -107,7 +107,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float) -> dict:
 
 def collect(runs: Path) -> dict:
     """Read the index and the runs of ``runs``: summaries, settling, class counts."""
-    from simulate.analysis import PATTERNS
+    from simulate.analysis import PATTERNS, pattern_features
     from simulate.scene import scene_from_dict
 
     index = json.loads((runs / "index.json").read_text())
@@ -122,6 +122,8 @@ def collect(runs: Path) -> dict:
         with np.load(runs / e["file"]) as z:
             eps, t = z["eps"], z["t"]
         st = settling(eps, t, period)
+        last = t >= t[-1] - WINDOW * period - 1e-9 * period
+        features = pattern_features(eps[last])
         out_runs.append(
             {
                 "run": e["run"],
@@ -139,6 +141,7 @@ def collect(runs: Path) -> dict:
                 "class_changes": st["changes"],
                 "class_at_50_periods": _class_at(st, 50.0),
                 "class_at_60_periods": _class_at(st, 60.0),
+                "features": features,
             }
         )
     n = len(out_runs)
@@ -167,6 +170,7 @@ def collect(runs: Path) -> dict:
         if at < t_end and all(r[f"class_at_{at}_periods"] is not None for r in out_runs):
             report[f"class_at_{at}_differs_from_final"] = int(n - sum(same))
     return {
+        "classifier": sensitivity(out_runs),
         "runs_dir": str(runs),
         "source": index["source"],
         "overrides": index["overrides"],
@@ -178,6 +182,44 @@ def collect(runs: Path) -> dict:
         "settling": report,
         "failed": failed,
         "runs": out_runs,
+    }
+
+
+def sensitivity(runs: list[dict]) -> dict:
+    """What the classifier's thresholds change: class counts on a grid of them,
+    and how the classes sit against the net flow (the paper's Fig S2 reads the
+    classes from wave size and period-averaged flow)."""
+    from simulate.analysis import ASYMMETRY, DIRECTIONALITY, PATTERNS, classify_features
+
+    grid = []
+    for d in (0.4, 0.5, 0.6, 0.7, 0.8):
+        for asym in (0.02, 0.05, 0.1):
+            names = [
+                classify_features(r["features"], directionality=d, asymmetry=asym) for r in runs
+            ]
+            grid.append(
+                {"directionality": d, "asymmetry": asym} | {p: names.count(p) for p in PATTERNS}
+            )
+    flow = {}
+    for name in PATTERNS:
+        ratio = [
+            abs(r["net_speed_um_per_s"]) / r["osc_speed_um_per_s"]
+            for r in runs
+            if r["pattern"] == name and r["osc_speed_um_per_s"]
+        ]
+        if ratio:
+            flow[name] = {
+                "runs": len(ratio),
+                "net_over_osc_median": float(np.median(ratio)),
+                "net_over_osc_range": [float(min(ratio)), float(max(ratio))],
+            }
+    d_values = [abs(r["features"]["directionality"]) for r in runs if r["features"]["mode"] == 2]
+    near = sum(abs(d - DIRECTIONALITY) < 0.1 for d in d_values)
+    return {
+        "thresholds": {"directionality": DIRECTIONALITY, "asymmetry": ASYMMETRY},
+        "grid": grid,
+        "net_over_osc_by_class": flow,
+        "mode2_runs_within_0.1_of_the_directionality_threshold": int(near),
     }
 
 
@@ -290,8 +332,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-o", "--output", type=Path, default=HERE / "fig3_patterns.png")
     parser.add_argument("--seeds", type=int, default=None, help="runs (300; quick: 4)")
     parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--periods", type=int, default=None, help="periods per run (100)")
-    parser.add_argument("--runs", type=Path, default=None, help="run directory (runs/fig3)")
+    parser.add_argument("--periods", type=int, default=None, help="periods per run (200)")
+    parser.add_argument(
+        "--runs", type=Path, default=None, help="run directory (runs/fig3_<periods>p)"
+    )
     parser.add_argument("--data", type=Path, default=None, help="plot this ensemble directory")
     parser.add_argument("--quick", action="store_true", help="4 seeds, 15 periods, 32 points")
     parser.add_argument("--plot-only", action="store_true", help="redraw from --runs DIR")
@@ -300,8 +344,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     seeds = args.seeds or (4 if args.quick else 300)
-    periods = args.periods or (15 if args.quick else 100)
-    runs = args.data or args.runs or ROOT / "runs" / ("fig3_quick" if args.quick else "fig3")
+    periods = args.periods or (15 if args.quick else 200)
+    default_runs = "fig3_quick" if args.quick else f"fig3_{periods}p"
+    runs = args.data or args.runs or ROOT / "runs" / default_runs
     wall = None
     if args.data is None and not args.plot_only:
         from simulate.ensemble import run_ensemble
@@ -332,6 +377,11 @@ def main(argv: list[str] | None = None) -> int:
         pct = 100 * (v["p"] or 0)
         print(f"{name:18s} {v['count']:4d}  {pct:5.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]")
     print(f"settling: {data['settling']}")
+    cl = data["classifier"]
+    ratios = {k: round(v["net_over_osc_median"], 3) for k, v in cl["net_over_osc_by_class"].items()}
+    near = cl["mode2_runs_within_0.1_of_the_directionality_threshold"]
+    print(f"classifier: {near} mode-2 runs within 0.1 of the directionality threshold")
+    print(f"median |net flow| / oscillating flow by class: {ratios}")
     print(f"wrote {', '.join(map(str, paths))} and {data_path}; simulations {wall} s")
     return 0
 
