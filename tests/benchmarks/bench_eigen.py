@@ -6,8 +6,9 @@ the moving-frame matrix (two neutral modes removed) grows from ~340 to ~2050
 unknowns.  Per k, wall times (median of ``--repeat``) of
 
 * ``form``: the exact moving-frame Jacobian of the tiled state (dense, O(n^3));
-* ``dense``: ``numpy.linalg.eig`` of it (everything);
-* ``shift-invert``: ``scipy.sparse.linalg.eigs(sigma=0, k=40)`` (one LU, Arnoldi);
+* ``dense``: form it, remove the neutral modes, ``numpy.linalg.eig`` (everything);
+* ``shift-invert``: the same with ``scipy.sparse.linalg.eigs(sigma=0, k=40)``
+  (one LU, Arnoldi);
 * ``bloch``: :func:`simulate.bloch.bloch_spectrum` from the one-wave wave
   (forming and dense eigenvalues of floor(k/2) + 1 blocks of the one-wave size);
 
@@ -59,6 +60,7 @@ def main() -> None:
     br = continue_branch(sc, start, a.size * lam, Options(points_per_lambda=ppl))
     w = br.points[-1].wave
     print(f"load average {os.getloadavg()}; wave l = {w.L / lam:.3f} lambda_lin, n = {w.disc.n}")
+    print("totals include forming the matrix (form_s) and removing the neutral modes")
     print("k  unknowns  form_s  dense_s  shift_invert_s  bloch_s  growth_dense  d(si)  d(bloch)")
     for k in ks:
         tw = tile(w, k)
@@ -70,8 +72,8 @@ def main() -> None:
         t_b, st_b = _timed(a.repeat, bloch_spectrum, w, k, method="dense")
         g = st_d.leading_long.real
         print(
-            f"{k}  {Jm.shape[0] - 2:8d}  {t_form:6.2f}  {t_dense - t_form:7.2f}  "
-            f"{t_si - t_form:14.2f}  {t_b:7.2f}  {g:+.6e}  "
+            f"{k}  {Jm.shape[0] - 2:8d}  {t_form:6.2f}  {t_dense:7.2f}  "
+            f"{t_si:14.2f}  {t_b:7.2f}  {g:+.6e}  "
             f"{abs(st_s.leading_long.real - g):.1e}  {abs(st_b.leading_long.real - g):.1e}"
             f"  (shift-invert radius {st_s.radius:.3g} /s)",
             flush=True,
