@@ -24,9 +24,12 @@ What it shows
         (:func:`fine_period`: the summary's ``period_s`` has bins of 1.2 %), the
         net and oscillating flux and max|ε| (``RunResult.summary``,
         :mod:`simulate.analysis`) and the wave size (discrete: right or wrong),
-        against a tight reference of the same physics (spectral 256 for the
+        against a tight reference of the same physics (the wave size of a
+        periodic tube is L/m, exact or off by a factor; with other ends it is
+        the peak of a zero-padded periodogram, in steps of about 3 %) (spectral 256 for the
         periodic tube, finite volumes 1024 for closed and flow ends, ``rtol``
-        1e-10).  Where the reference's net flux is below a tenth of its
+        1e-10; the ``n`` sweep at ``rtol`` 1e-6, where the temporal error of these
+        observables is already below 1e-4).  Where the reference's net flux is below a tenth of its
         oscillating flux (closed and flow ends: no net flow), the net-flux error
         is divided by the oscillating flux instead.
 
@@ -153,7 +156,7 @@ def protocol(quick: bool) -> dict:
                 "fd-closed": [64, 256, 512],
                 "fd-flow": [64, 256, 512],
             },
-            "n_rtol": 1e-8,
+            "n_rtol": 1e-6,
             # the reference of each solver: (solver, n, rtol); periodic tubes share one
             "ref": {
                 "spectral": ("spectral", 256, 1e-10),
@@ -487,6 +490,7 @@ ROWS = (
     ("c", "c", "err_net_flux", "net flux"),
     ("c", "c", "err_osc_flux", "osc. flux"),
     ("c", "c", "err_max_abs_eps", "max|ε|"),
+    ("c", "c", "err_wave_size", "wave size"),
 )
 
 
@@ -495,10 +499,47 @@ def _describe(r: dict) -> str:
     return f"{r['stepper']} n={r['n']} {step}: {r['wall_s']:.2g} s, {r['nfev']} RHS"
 
 
+def _estimated_costs(recs: list[dict]) -> dict[int, float]:
+    """Per record (by id): RHS calls x the median wall per call of its solver and n.
+
+    The single wall times of a shared machine scatter by tens of percent; the per-call
+    cost pooled over every run of a (solver, n) is steadier, so it ranks settings.
+    """
+    per_call: dict[tuple[str, int], list[float]] = {}
+    for r in recs:
+        if r.get("nfev"):
+            per_call.setdefault((r["solver"], r["n"]), []).append(r["wall_s"] / r["nfev"])
+    med = {k: statistics.median(v) for k, v in per_call.items()}
+    return {id(r): r["nfev"] * med[(r["solver"], r["n"])] for r in recs if r.get("nfev")}
+
+
+def _accuracy_rank(r: dict) -> float:
+    """Larger is more accurate within a family: tighter rtol, smaller dt, more points."""
+    if r["family"] == "n sweep":
+        return r["n"]
+    return 1 / r["dt"] if r.get("dt") else 1 / r["rtol"]
+
+
 def cheapest(recs: list[dict], field_: str, target: float) -> dict | None:
-    """The record of least median wall time whose error is at most ``target``."""
-    ok = [r for r in recs if r.get(field_) is not None and r[field_] <= target]
-    return min(ok, key=lambda r: r["wall_s"]) if ok else None
+    """The record of least estimated cost (:func:`_estimated_costs`) that meets ``target``
+    robustly: it and
+    every more accurate setting of its family (same solver) have an error at most
+    ``target`` (an error that dips below the target by cancellation does not count)."""
+    ok = []
+    for r in recs:
+        if r.get(field_) is None:
+            continue
+        family = [
+            q
+            for q in recs
+            if q["solver"] == r["solver"]
+            and q["family"] == r["family"]
+            and _accuracy_rank(q) >= _accuracy_rank(r)
+        ]
+        if all(q.get(field_) is not None and q[field_] <= target for q in family):
+            ok.append(r)
+    cost = _estimated_costs(recs)
+    return min(ok, key=lambda r: cost[id(r)]) if ok else None
 
 
 def table(data: dict) -> str:
@@ -514,13 +555,6 @@ def table(data: dict) -> str:
             cells = [cheapest(rs, field_, t) for t in TARGETS]
             text = [_describe(c) if c else "not reached" for c in cells]
             lines.append(f"| {label} | {solver} | " + " | ".join(text) + " |")
-    c = [r for r in _records(data, "c", "c") if r.get("err_wave_size") is not None]
-    if c:
-        wrong = [f"{r['solver']} {_describe(r)}" for r in c if r["err_wave_size"] > 0]
-        lines.append(
-            f"\nwave size: {len(c) - len(wrong)} of {len(c)} settings give the reference's"
-        )
-        lines += [f"  differs: {w}" for w in wrong]
     return "\n".join(lines)
 
 
