@@ -15,23 +15,25 @@ What it shows
 
     Each run: scene ``fig3`` (the paper's parameters, noise 0.01 on the first
     32 modes) with finite differences (``numerics.method = "fd"``, 128 points),
-    100 linear periods by default (``--periods``).
+    200 linear periods by default (``--periods``).  The JSON also holds the
+    classifier's sensitivity to its two thresholds and the net flow by class.
 
 Command
-    ``python figures/fig3_patterns.py [--seeds 300] [--periods 100]`` runs the
-    ensemble into ``runs/fig3`` (:mod:`simulate.ensemble`: resumable, one
-    ``.npz`` per run and an ``index.json``) and draws ``fig3_patterns.png``/
-    ``.pdf`` and ``fig3_patterns.json`` beside this script (``-o PATH``
-    elsewhere).  ``--data DIR`` plots an existing ensemble directory (for
-    example ``runs/fig3_fd60``, 60 seeds of 60 periods) without running
-    anything; ``--plot-only`` redraws from ``--runs DIR``.  ``--quick`` (4 seeds,
-    15 periods, 32 points) checks the plumbing for the tests.
+    ``python figures/fig3_patterns.py [--seeds 300] [--periods 200]`` runs the
+    ensemble into ``runs/fig3_200p`` (:mod:`simulate.ensemble`: resumable,
+    batched 32 runs at a time, one ``.npz`` per run and an ``index.json``) and
+    draws ``fig3_patterns.png``/``.pdf`` and ``fig3_patterns.json`` beside this
+    script (``-o PATH`` elsewhere).  ``--data DIR`` plots an existing ensemble
+    directory without running anything; ``--plot-only`` redraws from
+    ``--runs DIR``.  ``--quick`` (4 seeds, 15 periods, 32 points) checks the
+    plumbing for the tests.
 
 Runtime
-    A 100-period run takes 12 s (median) with two running on the two cores:
-    160 seeds took 16.6 min (measured, alongside another job for 12 of them),
-    so 300 seeds take about 30 min.  Plotting with the settling analysis of
-    160 runs: 9 s.  ``--quick``: about 12 s.
+    300 seeds of 200 periods: 640 s wall on the two cores (2026-12-13, at
+    ``nice 10`` on a machine with load 8-10 from other jobs; the batched
+    ensemble benchmark ``tests/benchmarks/bench_ensemble.py`` measures it on a
+    quiet machine).  Plotting with the settling analysis of 300 runs: 34 s.
+    ``--quick``: about 10 s.
 """
 
 from __future__ import annotations
@@ -277,9 +279,9 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
     names = list(PATTERNS)
     p = np.array([data["probabilities"][k]["p"] or 0 for k in names])
     ci = np.array([data["probabilities"][k]["wilson95"] for k in names])
-    ax.bar(
-        range(len(names)), p, color=[colours[k] for k in names], yerr=[p - ci[:, 0], ci[:, 1] - p]
-    )
+    # clipped at 0: for a count of 0 the Wilson bound is 0 only up to round-off
+    yerr = np.maximum([p - ci[:, 0], ci[:, 1] - p], 0.0)
+    ax.bar(range(len(names)), p, color=[colours[k] for k in names], yerr=yerr)
     for i, k in enumerate(names):
         if k in PAPER:
             ax.plot([i - 0.4, i + 0.4], [PAPER[k]] * 2, "k--", lw=1.2)
@@ -298,7 +300,7 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
         x = [abs(r["net_speed_um_per_s"]) for r in rs]
         y = np.array([r["wave_size_over_lambda_lin"] for r in rs])
         ax.plot(x, y + 0.03 * rng.standard_normal(len(y)), "o", ms=4, color=colours[k], label=k)
-    ax.set_xlabel("|period-averaged net flux| / (π a*²) [µm/s]")
+    ax.set_xlabel("|net flux| / (π a*²) [µm/s]\n(period-averaged)", fontsize=9)
     ax.set_ylabel("wave size λ / λ_lin (jittered)")
     ax.set_title("Fig S2: wave size against net flux", fontsize=9)
     ax.legend(fontsize=7)
