@@ -104,12 +104,8 @@ def run_ensemble(
         The values of ``initial.seed``, distinct and >= 0.
     overrides
         ``section.key=VALUE`` items applied to the scene (recorded in the index).
-    workers
-        Local processes (default ``os.cpu_count()``; 0: in this process).
-    scheduler
-        Address of a dask.distributed scheduler to run on instead.
-    members
-        Runs integrated together as one array (see :func:`simulate.jobs.run_batch`).
+    workers, scheduler, members, progress
+        Where and how the runs go: see :func:`simulate.jobs.run_batch`.
 
     Returns
     -------
