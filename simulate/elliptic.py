@@ -139,19 +139,21 @@ class CyclicSPD:
 
 def solve_cyclic_spd(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """One-shot :class:`CyclicSPD` solve: factorisation and both right-hand sides
-    (``rhs`` and the Sherman--Morrison vector) in one LAPACK ``ptsv`` call."""
+    (``rhs`` and the Sherman--Morrison vector) in one LAPACK ``ptsv`` call.
+    (Written for few numpy calls: at n = 128 and one member each costs about
+    as much as the arithmetic.)"""
     M, n = diag.shape
-    gamma = -diag[:, 0]
-    a = off[:, -1]
+    d0 = diag[:, :1]
+    a = off[:, -1:]
     d = diag.copy()
-    d[:, 0] *= 2.0
-    d[:, -1] += a * a / diag[:, 0]
+    d[:, :1] += d0
+    d[:, -1:] += a * a / d0
     e = off.copy()
     e[:, -1] = 0.0  # no coupling between members
     b = np.zeros((2, M, n))
     b[0] = rhs
-    b[1, :, 0] = gamma
-    b[1, :, -1] = a
+    b[1, :, :1] = -d0
+    b[1, :, -1:] = a
     *_, x, info = lapack.dptsv(
         d.reshape(-1),
         e.reshape(-1)[:-1],
@@ -162,10 +164,13 @@ def solve_cyclic_spd(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.n
     )
     if info != 0:
         raise EllipticError(f"tridiagonal solve failed (LAPACK info {info})")
-    y, z = x.T.reshape(2, M, n)
-    wy = gamma * y[:, 0] + a * y[:, -1]
-    wz = gamma * z[:, 0] + a * z[:, -1]
-    return y - (wy / (gamma + wz))[:, None] * z
+    yz = x.T.reshape(2, M, n)
+    y, z = yz
+    # w = -d0 e_0 + a e_{n-1};  x = y - z (w.y) / (-d0 + w.z)
+    ends = yz[:, :, :: n - 1]  # (y, z) at nodes 0 and n-1
+    w_dot = ends[:, :, 1:] * a - ends[:, :, :1] * d0  # (w.y, w.z), shape (2, M, 1)
+    y -= (w_dot[0] / (w_dot[1] - d0)) * z
+    return y
 
 
 def solve_cyclic_tridiagonal(lower, diag, upper, rhs):

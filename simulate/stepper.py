@@ -202,6 +202,8 @@ def integrate(
         h = np.zeros(0)
     err_prev = np.full(idx.size, 1e-4)
     was_rejected = np.zeros(idx.size, dtype=bool)
+    t_save_inf = np.append(t_save, np.inf)  # the next save time; inf: all saved
+    t_next = t_save_inf[next_save[idx]]
 
     while idx.size:
         if dt is not None:
@@ -243,26 +245,35 @@ def integrate(
                 err = _rms(err_vec)
             err[~np.isfinite(err)] = np.inf
             accept = err <= 1.0
+            all_accepted = bool(accept.all())
             with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-                fac11 = err**expo
-                fac = _SAFE / (fac11 / err_prev**tab.beta)
-                fac_rej = _SAFE / fac11
-            fac = np.clip(np.where(np.isfinite(fac), fac, _FAC_MIN), _FAC_MIN, _FAC_MAX)
-            fac = np.where(was_rejected, np.minimum(fac, 1.0), fac)
-            fac_rej = np.clip(np.where(np.isfinite(fac_rej), fac_rej, _FAC_MIN), _FAC_MIN, 1.0)
+                fac11 = err**expo  # inf for a non-finite step: fac -> _FAC_MIN
+                fac = (_SAFE * err_prev**tab.beta) / fac11
+            np.clip(fac, _FAC_MIN, _FAC_MAX, out=fac)
+            if was_rejected.any():
+                fac = np.where(was_rejected, np.minimum(fac, 1.0), fac)
             # A clipped last step keeps the unclipped h for the controller's base.
-            base = np.where(ha < h * (1 - 1e-12), h, ha)
-            h = np.where(accept, base * fac, ha * fac_rej)
-            err_prev = np.where(accept, np.maximum(err, 1e-4), err_prev)
+            h_acc = np.maximum(h, ha) * fac
+            if all_accepted:
+                h = h_acc
+                err_prev = np.maximum(err, 1e-4)
+            else:
+                with np.errstate(divide="ignore"):
+                    fac_rej = np.clip(_SAFE / fac11, _FAC_MIN, 1.0)
+                h = np.where(accept, h_acc, ha * fac_rej)
+                err_prev = np.where(accept, np.maximum(err, 1e-4), err_prev)
             was_rejected = ~accept
         else:
             accept = np.isfinite(y_new.reshape(idx.size, -1).sum(axis=1))
-        all_accepted = bool(accept.all())
-        stats.steps[idx[accept]] += 1
-        stats.rejected[idx[~accept]] += 1
+            all_accepted = bool(accept.all())
+        if all_accepted:
+            stats.steps[idx] += 1
+        else:
+            stats.steps[idx[accept]] += 1
+            stats.rejected[idx[~accept]] += 1
 
         failed: dict[int, str] = {}  # working-set row -> reason
-        for row in np.flatnonzero(~accept):
+        for row in () if all_accepted else np.flatnonzero(~accept):
             if dt is not None:
                 failed[row] = (
                     f"the fixed step dt = {ha[row]:.3g} s left the physical states (radius through "
@@ -288,15 +299,17 @@ def integrate(
                     failed[row] = reason
 
         # Saves: every save time the accepted step covers, from the dense output.
-        ok = accept.copy()
+        ok = accept
         if failed:
+            ok = accept.copy()
             ok[list(failed)] = False
         while True:
-            ns = next_save[idx]
-            t_next = t_save[np.minimum(ns, n_save - 1)]
-            hit = ok & (ns < n_save) & (t_next <= t + tiny)
+            hit = t_next <= t + tiny  # t_next is inf once a member has saved everything
+            if not all_accepted or failed:
+                hit &= ok
             if not hit.any():
                 break
+            ns = next_save[idx]
             rows = slice(None) if hit.all() else np.flatnonzero(hit)
             theta = (t_next[rows] - t_old[rows]) / ha[rows]
             at_end = theta >= 1 - 1e-12
@@ -318,17 +331,18 @@ def integrate(
             out[g, ns[rows]] = val
             lengths[g, ns[rows]] = length(t_next[rows])[:, 0]
             next_save[g] += 1
+            t_next[rows] = t_save_inf[next_save[g]]
 
         for row, reason in failed.items():
             status[idx[row]] = "failed"
             message[idx[row]] = reason
-        done = next_save[idx] >= n_save
+        done = np.isinf(t_next)
         if failed:
             done[list(failed)] = True
         if done.any():
             keep = ~done
             idx, t, y, f, h = idx[keep], t[keep], y[keep], f[keep], h[keep]
-            err_prev, was_rejected = err_prev[keep], was_rejected[keep]
+            err_prev, was_rejected, t_next = err_prev[keep], was_rejected[keep], t_next[keep]
             if dt is not None:
                 n_fixed = n_fixed[keep]
         if progress is not None:

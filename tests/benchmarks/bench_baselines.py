@@ -43,6 +43,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import solve_banded
 
 TARGET = 1e-3
+SLOW_S = 2.0
 #: half-decades, the same for every method (a decade sweep charged a method for up to 10x
 #: too tight a tolerance)
 RTOLS = tuple(float(f"{10 ** (-x / 2):.3g}") for x in range(6, 17))  # 1e-3 ... 1e-8
@@ -416,33 +417,43 @@ def main(argv=None) -> None:
         f"time to reach {TARGET:g} relative L2 of eps at 10 periods "
         f"(cheapest rtol of the sweep), median of {repeat}; 60-period wall at that rtol"
     )
-    rows = []
+    # Repeats interleaved over the methods (round robin), so that a change of
+    # the machine's load biases no method against another.  A method whose
+    # 10-period run takes more than SLOW_S gets one 60-period run only.
+    chosen = []
     for label, kind, which in methods:
         ok = [r for r in rtols if errs[label][r] <= TARGET]
         if not ok:
             print(f"{label:23s} never reaches {TARGET:g} in the sweep")
             continue
-        rtol = max(ok)
-        w10, w60, nf10, nf60 = [], [], 0, 0
-        for _ in range(repeat):
-            _, w, nf10 = once(kind, which, 10, rtol)
-            w10.append(w)
-        for _ in range(repeat):
-            eps60, w, nf60 = once(kind, which, 60, rtol)
-            w60.append(w)
-        status = "ok" if eps60 is not None else "FAILED"
-        rows.append(
-            (
-                label,
-                rtol,
-                errs[label][rtol],
-                statistics.median(w10),
-                nf10,
-                statistics.median(w60),
-                nf60,
-                status,
-            )
+        chosen.append((label, kind, which, max(ok)))
+    w10 = {c[0]: [] for c in chosen}
+    w60 = {c[0]: [] for c in chosen}
+    nf10, nf60, status = {}, {}, {}
+    for _ in range(repeat):
+        for label, kind, which, rtol in chosen:
+            _, w, nf10[label] = once(kind, which, 10, rtol)
+            w10[label].append(w)
+    for rep in range(repeat):
+        for label, kind, which, rtol in chosen:
+            if rep and statistics.median(w10[label]) > SLOW_S:
+                continue
+            eps60, w, nf60[label] = once(kind, which, 60, rtol)
+            w60[label].append(w)
+            status[label] = "ok" if eps60 is not None else "FAILED"
+    rows = [
+        (
+            label,
+            rtol,
+            errs[label][rtol],
+            statistics.median(w10[label]),
+            nf10[label],
+            statistics.median(w60[label]),
+            nf60[label],
+            status[label] + ("" if len(w60[label]) == repeat else " (60 periods: 1 run)"),
         )
+        for label, _, _, rtol in chosen
+    ]
     hdr = (
         f"{'method':23s} {'rtol':>8s} {'err@10':>9s} {'wall10 s':>9s} {'nfev10':>7s} "
         f"{'wall60 s':>9s} {'nfev60':>7s}"

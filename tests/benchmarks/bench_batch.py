@@ -2,8 +2,9 @@
 
 Fig 3 scene (periodic, L = 2 lambda_lin, noise 0.01, n = 128), ``--periods``
 periods, seeds 0..M-1, for the spectral and the finite-volume solver; prints
-the median wall time over ``--repeat`` repetitions, the cost per run and the
-ratio to M = 1, measured side by side in one process.
+the median wall time over ``--repeat`` repetitions (interleaved over the
+sizes), the cost per run and the ratio to M = 1, measured side by side in one
+process.
 
     python tests/benchmarks/bench_batch.py [--periods 10] [--repeat 3] [--sizes 1,8,32,128,300]
         [--methods spectral,fd]
@@ -56,14 +57,21 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'solver':<10} {'M':>4} {'median s':>9} {'per run s':>10} {'speed-up':>9} {'nfev':>6}")
     for method in args.methods.split(","):
         scene = load_scene("fig3", [f"run.periods={args.periods}", f'numerics.method="{method}"'])
+        # Repeats interleaved over the sizes (round robin), so that a change of the
+        # machine's load during the benchmark biases no size against another.
+        runs: dict[int, list[tuple[float, int]]] = {M: [] for M in sizes}
+        for _ in range(args.repeat):
+            for M in sizes:
+                runs[M].append(one(scene, M))
         base = None
         for M in sizes:
-            runs = [one(scene, M) for _ in range(args.repeat)]
-            wall = statistics.median(r[0] for r in runs)
+            wall = statistics.median(r[0] for r in runs[M])
             per = wall / M
             base = base or per
             print(
-                f"{method:<10} {M:>4} {wall:>9.2f} {per:>10.3f} {base / per:>9.1f} {runs[0][1]:>6}"
+                f"{method:<10} {M:>4} {wall:>9.2f} {per:>10.3f} {base / per:>9.1f} "
+                f"{runs[M][0][1]:>6}",
+                flush=True,
             )
 
 
