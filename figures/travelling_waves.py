@@ -28,11 +28,11 @@ Command
     λ_lin on 32 points per λ_lin with k = 1, 2 (the plumbing, for the tests).
 
 Runtime
-    Measured in ``docs/travelling_waves.md``: the branch from 0.158 to
-    8.83 λ_lin on 64 points per λ_lin with both bisections and the k = 1, 2, 3
-    bands, the long-tube band (k = 24, 32 points per λ_lin) and the seven
-    viscosities, each on one core; ``--quick`` about 10 s; ``--replot``
-    redraws from the JSON (and re-reads Fig 4's).
+    6 min of CPU on one core (25.5 min wall on the shared machine at load
+    6-11): the branch from 0.158 to 8.83 λ_lin on 64 points per λ_lin with
+    both bisections and the k = 1, 2, 3 bands, the long-tube band (k = 24, 32
+    points per λ_lin) and the seven viscosities; ``--quick`` about 5 s of
+    CPU; ``--replot`` redraws from the JSON (and re-reads Fig 4's).
 """
 
 from __future__ import annotations
