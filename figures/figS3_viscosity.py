@@ -112,10 +112,10 @@ def specs(proto: dict, cont: list[dict]) -> list[dict]:
     out = []
     for mu in proto["mus"]:
         c = min(cont, key=lambda r: abs(np.log(r["mu_Pa_s"] / mu)))
-        final = proto["final"] or fig4.rate_final_length(
-            proto["rate"], c["L_lim_over_lambda_lin"], c["branch_end_over_lambda_lin"]
-        )
-        extra = () if abs(mu - 1.5e-3) < 1e-12 else (f"parameters.mu={mu!r}",)
+        paper_mu = abs(mu - 1.5e-3) < 1e-12  # then Fig 4's run at this rate, shared
+        bounds = () if paper_mu else (c["L_lim_over_lambda_lin"], c["branch_end_over_lambda_lin"])
+        final = proto["final"] or fig4.rate_final_length(proto["rate"], *bounds)
+        extra = () if paper_mu else (f"parameters.mu={mu!r}",)
         tag = "" if not extra else f"mu{mu * 1e3:g}"
         out.append(
             fig4.spec(
