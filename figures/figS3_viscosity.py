@@ -46,6 +46,14 @@ CONTINUATION = [(0.5e-3, 8.193, 11.661), (0.75e-3, 7.413, 10.527), (1.0e-3, 6.90
                 (1.5e-3, 6.254, 8.834), (2.25e-3, 5.663, 7.970), (3.0e-3, 5.282, 7.407),
                 (4.5e-3, 4.787, 6.677)]  # fmt: skip
 PAPER_EXPONENT = -0.51
+#: cutoff_fraction by μ [mPa s] where 0.25 does not keep the wave's short-wave instability
+#: out: at 1 mPa s the continuation's every-mode onset is 6.296 λ_lin (modes 47-48, at
+#: the cut) below the long-wave 6.906 with 0.25 and 0.2, and equal to it (mode 6) with
+#: 0.15.  At 0.5 mPa s no cut tried (0.25 to 0.1) removes it: the run is kept, flagged.
+#: 0.15 also removes mode 1 of a 0.2 λ_lin tube, so that run starts at 0.4 λ_lin (n = 16).
+CUTOFF = {"1": (0.15, 0.4, 16)}
+#: A split into waves shorter than this (λ_lin) is the cut-off's ripples, not L_lim.
+RIPPLE = 0.5
 
 
 def continuation() -> list[dict]:
@@ -103,8 +111,8 @@ def power_fit(x, y) -> dict:
 def protocol(quick: bool) -> dict:
     """Viscosities, rate and tails of the full or quick figure."""
     if quick:
-        return {"mus": [1.0e-3, 2.0e-3], "rate": 0.4, "final": 1.2, "tail": 2}
-    return {"mus": MUS, "rate": RATE, "final": None, "tail": 20}
+        return {"mus": [1.0e-3, 2.0e-3], "rate": 0.4, "final": 1.2, "tail": 2, "cutoff": {}}
+    return {"mus": MUS, "rate": RATE, "final": None, "tail": 20, "cutoff": CUTOFF}
 
 
 def specs(proto: dict, cont: list[dict]) -> list[dict]:
@@ -117,6 +125,9 @@ def specs(proto: dict, cont: list[dict]) -> list[dict]:
         final = proto["final"] or fig4.rate_final_length(proto["rate"], *bounds)
         extra = () if paper_mu else (f"parameters.mu={mu!r}",)
         tag = "" if not extra else f"mu{mu * 1e3:g}"
+        cut, l0, n0 = proto["cutoff"].get(f"{mu * 1e3:g}", (None, fig4.L0, fig4.N0))
+        if cut is not None:
+            extra, tag = extra + (f"numerics.cutoff_fraction={cut!r}",), f"{tag}-cut{cut:g}"
         out.append(
             fig4.spec(
                 "rate",
@@ -127,6 +138,8 @@ def specs(proto: dict, cont: list[dict]) -> list[dict]:
                 0,
                 fig4.TRAVELLING + extra,
                 tag,
+                l0=l0,
+                n0=n0,
             )
         )
     return out
@@ -153,11 +166,13 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.set_ylabel("λ_lin [mm]")
     ax.set_title("A  λ_lin from the dispersion relation", fontsize=9)
     ax.legend(fontsize=7)
-    grow = [r for r in data["growth"] if r["L_split_over_lambda_lin"] is not None]
+    grow = [r for r in data["growth"] if r.get("split_kind") == "long-wave"]
+    ripples = [r for r in data["growth"] if r.get("split_kind") == "ripples"]
     cont = data["continuation"]
     ax = axes[1]
     for rows, key, mk, lab in (
         (grow, "growth", "o", f"growth, v = {data['protocol']['rate']:g}"),
+        (ripples, "", "x", "growth, split by ripples at the cut-off"),
         (cont, "continuation", "s", "continuation"),
     ):
         if not rows:
@@ -178,8 +193,9 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax = axes[2]
     for rows, key, mk, lab in (
         (grow, "L_split_over_lambda_lin", "o", "growth: L_split / λ_lin"),
+        (ripples, "L_split_over_lambda_lin", "x", "growth: split by cut-off ripples"),
         (cont, "L_lim_over_lambda_lin", "s", "continuation: L_lim / λ_lin"),
-        (grow, "n_waves_after", "x", "growth: waves after the split"),
+        (grow, "n_waves_after", "^", "growth: waves after the split"),
     ):
         if rows:
             ax.plot(
@@ -231,15 +247,15 @@ def main(argv: list[str] | None = None) -> int:
         for rec in recs:
             r = fig4.rate_row(rec)
             lam = rec.get("lambda_lin_m")
-            split = r["L_split_over_lambda_lin"]
-            growth.append(
-                r | {"lambda_lin_m": lam, "L_lim_mm": split * lam * 1e3 if split else None}
-            )
+            split, first = r["L_split_over_lambda_lin"], r["first_mode_after"]
+            kind = None if not split else "long-wave" if split / first >= RIPPLE else "ripples"
+            mm = split * lam * 1e3 if split else None
+            growth.append(r | {"lambda_lin_m": lam, "L_lim_mm": mm, "split_kind": kind})
         for c in cont:
             c["L_lim_mm"] = c["L_lim_over_lambda_lin"] * c["lambda_lin_m"] * 1e3
         mus = np.unique(np.append(np.geomspace(0.4e-3, 5e-3, 24), 1.5e-3))
         theory = [{"mu_Pa_s": float(m), "lambda_lin_m": lambda_lin(float(m))} for m in mus]
-        ok = [g for g in growth if g["L_lim_mm"]]
+        ok = [g for g in growth if g["split_kind"] == "long-wave"]
         fits = {
             "lambda_lin": power_fit(mus, [t["lambda_lin_m"] for t in theory]),
             "continuation": power_fit([c["mu_Pa_s"] for c in cont], [c["L_lim_mm"] for c in cont]),

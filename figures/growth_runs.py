@@ -53,13 +53,16 @@ def spec(
     seed: int,
     extra: tuple[str, ...] = (),
     tag: str = "",
+    l0: float = L0,
+    n0: int = N0,
 ) -> dict:
-    """One run: its name, scene and overrides (lengths in λ_lin, times in periods)."""
+    """One run: its name, scene and overrides (lengths in λ_lin, times in periods);
+    ``l0``, ``n0``: the initial length and points, for cut-offs that remove mode 1 at L0."""
     scene = "fig4_growth" if boundary == "periodic" else "fig4_growth_closed"
-    duration = (final - L0) / rate
-    sets = [f"tube.length={L0}", f"growth.final_length={final!r}",
+    duration = (final - l0) / rate
+    sets = [f"tube.length={l0}", f"growth.final_length={final!r}",
             f"growth.duration_periods={duration!r}", f"run.periods={duration + tail!r}",
-            f"numerics.n={N0}", f"initial.seed={seed}", *extra]  # fmt: skip
+            f"numerics.n={n0}", f"initial.seed={seed}", *extra]  # fmt: skip
     name = f"{kind}-{boundary}-L{final:.4g}-r{rate:g}-s{seed}" + (f"-{tag}" if tag else "")
     return {
         "name": name,
@@ -194,6 +197,39 @@ def _code_version() -> str:
     return git("rev-parse", "--short", "HEAD") + (" +dirty simulate/" if dirty else "")
 
 
+def _same_spec(a: dict | None, b: dict, rel: float = 1e-9) -> bool:
+    """Specs equal up to float round-off (final lengths come from tables that are
+    regenerated: a change of 1e-11 must not rerun a 10-minute run)."""
+
+    def close(x, y):
+        if isinstance(x, float) or isinstance(y, float):
+            return isinstance(x, int | float) and math.isclose(x, y, rel_tol=rel)
+        return x == y
+
+    def values(sets):
+        out = []
+        for item in sets:
+            key, _, text = item.partition("=")
+            try:
+                out.append((key, float(text)))
+            except ValueError:
+                out.append((key, text))
+        return out
+
+    if not a or set(a) != set(b):
+        return False
+    for k in b:
+        if k == "sets":
+            va, vb = values(a[k]), values(b[k])
+            if len(va) != len(vb) or any(
+                ka != kb or not close(xa, xb) for (ka, xa), (kb, xb) in zip(va, vb, strict=True)
+            ):
+                return False
+        elif k != "name" and not close(a[k], b[k]):
+            return False
+    return True
+
+
 def run_all(specs: list[dict], runs: Path, *, workers: int, progress: bool) -> list[dict]:
     """Every spec's record, from ``runs/NAME.json`` when it exists for the same spec,
     else computed (longest first) and stored as it finishes."""
@@ -203,7 +239,7 @@ def run_all(specs: list[dict], runs: Path, *, workers: int, progress: bool) -> l
         f = runs / f"{s['name']}.json"
         if f.is_file():
             rec = json.loads(f.read_text())
-            if rec.get("spec") == s and rec.get("status") == "ok":
+            if _same_spec(rec.get("spec"), s) and rec.get("status") == "ok":
                 done[s["name"]] = rec
                 continue
         todo.append(s)
