@@ -210,6 +210,12 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.set_ylabel("n")
     ax.set_title("C  mode-multiplication factor", fontsize=9)
     ax.legend(fontsize=7)
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    for ax in axes[:2]:  # plain numbers on the log axes
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(NullFormatter())
     fig.suptitle(
         "Fig S3: the viscosity varied (growing periodic tubes: spectral, n = 8 at "
         "0.2 λ_lin, travelling start)",
