@@ -22,7 +22,8 @@ What it shows
     amplitude, so the step sizes are those of a saturated pattern; a check
     against 60 periods of the Fig 3 scene is in ``docs/work_precision.md``),
     6 noise modes per λ_lin (n = 32 holds 12), seed 0, one save at the end.  Median of
-    ``--repeat`` (3) runs of :func:`simulate.run.run`.  Exponents are fitted
+    ``--repeat`` (3) runs of :func:`simulate.run.run`, the repeats as whole
+    passes over all points.  Exponents are fitted
     (least squares in log-log) over the last three points of each sweep, where
     the fixed per-call overhead (about 0.4 ms, Python and numpy dispatch) matters
     least; with the cut-off n goes to 65536 to reach the arithmetic's own scaling.
@@ -88,14 +89,12 @@ def protocol(quick: bool) -> dict:
     }
 
 
-def measure(method: str, reg: str, n: int, length: float, rtol: float, proto: dict) -> dict:
-    """Median wall time and work of ``proto['periods']`` periods (``length`` in λ_lin)."""
-    from simulate.run import RunFailed, run
+def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dict):
+    """The Fig 3 tube of ``length`` λ_lin on ``n`` points, ``proto['periods']`` periods."""
     from simulate.scene import load_scene
 
-    T = load_scene("fig3").period_s
-    t_end = proto["periods"] * T
-    sc = load_scene(
+    t_end = proto["periods"] * load_scene("fig3").period_s
+    return load_scene(
         "fig3",
         [
             f'numerics.method="{method}"',
@@ -111,17 +110,24 @@ def measure(method: str, reg: str, n: int, length: float, rtol: float, proto: di
             f"run.save_every_s={t_end!r}",
         ],
     )
-    walls, work, status = [], {}, "ok"
-    for _ in range(proto["repeat"]):
-        start = time.perf_counter()
-        try:
-            work = run(sc).work
-        except RunFailed as exc:
-            work, status = exc.result.work, f"failed: {exc}"
-        walls.append(time.perf_counter() - start)
+
+
+def _once(scene) -> tuple[float, dict, str]:
+    from simulate.run import RunFailed, run
+
+    start = time.perf_counter()
+    try:
+        work, status = run(scene).work, "ok"
+    except RunFailed as exc:
+        work, status = exc.result.work, f"failed: {exc}"
+    return time.perf_counter() - start, work, status
+
+
+def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -> dict:
+    sweep, method, reg, n, length, rtol = job
     wall = statistics.median(walls)
-    P = proto["periods"]
     return {
+        "sweep": sweep,
         "method": method,
         "regularisation": reg,
         "n": n,
@@ -143,6 +149,9 @@ def measure(method: str, reg: str, n: int, length: float, rtol: float, proto: di
 
 
 def simulate_all(proto: dict, progress: bool) -> dict:
+    """Every point, the repeats as whole passes over all points: a change of the
+    machine's load during the run then spreads over every point instead of
+    biasing the ones that happened to run then."""
     from tqdm import tqdm
 
     from simulate.provenance import machine
@@ -162,9 +171,21 @@ def simulate_all(proto: dict, progress: bool) -> dict:
         "n": {f"{m} {reg}": ns for (m, reg), ns in proto["n"].items()},
         "rtols": RTOLS,
         "initial": "noise 0.03, 6 modes per lambda_lin, seed 0",
+        "repeats": "whole passes over all points",
     }
-    for sweep, m, reg, n, L, r in tqdm(jobs, unit="point", disable=not progress):
-        data["records"].append({"sweep": sweep} | measure(m, reg, n, L, r, proto))
+    scenes = [_scene(*job[1:], proto) for job in jobs]
+    walls: list[list[float]] = [[] for _ in jobs]
+    works: list[tuple[dict, str]] = [({}, "")] * len(jobs)
+    bar = tqdm(total=len(jobs) * proto["repeat"], unit="run", disable=not progress)
+    for _ in range(proto["repeat"]):
+        for i, sc in enumerate(scenes):
+            wall, work, status = _once(sc)
+            walls[i].append(wall)
+            works[i] = (work, status)
+            bar.update(1)
+    bar.close()
+    for job, w, (work, status) in zip(jobs, walls, works, strict=True):
+        data["records"].append(_record(job, w, work, status, proto["periods"]))
     data["total_wall_s"] = time.perf_counter() - start
     data["machine_end"] = machine()
     data["fits"] = fits(data)
@@ -309,6 +330,7 @@ def plot(data: dict, out: Path) -> list[Path]:
                         hit = [r for r in rs if (sweep, m, reg, r["n"]) in limited]
                         ax.plot([r[key] for r in hit], [r[q] for r in hit], "x", color="k", ms=9)
             ax.set_xscale("log", base=2)
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
             ax.grid(True, which="major", alpha=0.3)

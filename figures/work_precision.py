@@ -437,13 +437,15 @@ def plot(data: dict, out: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     from stability.figure_io import save_png_and_pdf
 
     fig, axes = plt.subplots(4, 4, figsize=(19, 16), constrained_layout=True)
     for i, (study, key, field_, title) in enumerate(PANELS):
         recs = [r for r in _records(data, study, key) if r.get(field_) is not None]
-        for j, (xkey, xlabel) in enumerate((("wall_s", "median wall [s]"), ("nfev", "RHS calls"))):
+        second = ("n", "grid points n") if key == "space" else ("nfev", "RHS calls")
+        for j, (xkey, xlabel) in enumerate((("wall_s", "median wall [s]"), second)):
             ax = axes[i // 2, 2 * (i % 2) + j]
             groups: dict[tuple[str, str], list[dict]] = {}
             for r in recs:
@@ -461,6 +463,7 @@ def plot(data: dict, out: Path) -> list[Path]:
                     color=COLOURS[solver],
                     label=f"{solver}, {family}",
                 )
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xlabel(xlabel)
             ax.set_ylabel("relative error")
             ax.set_title(title, fontsize=9)
