@@ -190,6 +190,14 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.set_ylabel("L_lim [mm]")
     ax.set_title("B  scaling limit", fontsize=9)
     ax.legend(fontsize=7)
+    # a decade or less on each axis: plain numbers at chosen ticks
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    for a, yticks in ((axes[0], [5, 6, 7, 8, 9, 10]), (axes[1], [20, 30, 40, 50, 60, 80])):
+        for axis, ticks in ((a.xaxis, [0.5, 1, 2, 3, 4.5]), (a.yaxis, yticks)):
+            axis.set_major_locator(FixedLocator(ticks))
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(NullFormatter())
     ax = axes[2]
     for rows, key, mk, lab in (
         (grow, "L_split_over_lambda_lin", "o", "growth: L_split / λ_lin"),
