@@ -141,27 +141,6 @@ def overrides(job: dict) -> list[str]:
     ]
 
 
-def fine_period(eps: np.ndarray, dt: float, window: int) -> float | None:
-    """Dominant period [s] of the last ``window`` frames of ``eps`` ``(n_t, N)``.
-
-    Hann window in time, zero padding x16, spectrum summed over the tube, the
-    peak refined by a parabola through the log power of its three bins.
-    """
-    x = eps[-window:]
-    x = x - x.mean(axis=0, keepdims=True)
-    if not np.any(x):
-        return None
-    x = x * np.hanning(x.shape[0])[:, None]
-    pad = 16 * x.shape[0]
-    psd = (np.abs(np.fft.rfft(x, n=pad, axis=0)) ** 2).sum(axis=1)
-    j = int(np.argmax(psd[1:-1])) + 1
-    lo, mid, hi = np.log(psd[j - 1 : j + 2] + 1e-300)
-    denom = lo - 2 * mid + hi
-    shift = 0.5 * (lo - hi) / denom if denom < 0 else 0.0
-    freq = (j + shift) / (pad * dt)
-    return float(1.0 / freq)
-
-
 def spatial_psd(eps: np.ndarray, periodic: bool) -> list[float]:
     """Mean spatial power spectrum of frames ``eps`` ``(n_t, N)`` (mode numbers of L)."""
     x = eps - eps.mean(axis=-1, keepdims=True)
@@ -173,6 +152,7 @@ def spatial_psd(eps: np.ndarray, periodic: bool) -> list[float]:
 
 def run_job(job: dict) -> dict:
     """Run one job; the record holds the job, the summary and the extras."""
+    from simulate.analysis import dominant_period
     from simulate.run import RunFailed, run
     from simulate.scene import load_scene
 
@@ -201,7 +181,7 @@ def run_job(job: dict) -> dict:
         else job["cutoff_fraction"] * scene.band_edge_k_per_m
     )
     record["period_fine_s"] = (
-        fine_period(eps, dt, int(round(30 * period / dt))) if len(eps) > 20 else None
+        dominant_period(eps[-int(round(30 * period / dt)) :], dt) if len(eps) > 20 else None
     )
     last = eps[-int(round(10 * period / dt)) - 1 :]
     record["min_eps"] = float(last.min()) if len(last) else None

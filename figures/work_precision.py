@@ -21,7 +21,7 @@ What it shows
         ``rtol`` = 1e-11, and the spatial error of an ``n`` sweep (at ``rtol``
         1e-10) against a finer grid (spectral 384, finite volumes 2048);
     (c) what users read from a saturated pattern after 60 periods: the period
-        (:func:`fine_period`: the summary's ``period_s`` has bins of 1.2 %), the
+        (:func:`simulate.analysis.dominant_period`, refined between bins), the
         net and oscillating flux and max|ε| (``RunResult.summary``,
         :mod:`simulate.analysis`) and the wave size (discrete: right or wrong),
         against a tight reference of the same physics (the wave size of a
@@ -204,23 +204,6 @@ def prony(x: np.ndarray, dt: float) -> np.ndarray:
     return np.log(np.roots([1, -c[0], -c[1]]).astype(complex)) / dt
 
 
-def fine_period(eps: np.ndarray, dt: float, window: int) -> float | None:
-    """Dominant period [s] of the last ``window`` frames (Hann window, padding x16,
-    the peak refined by a parabola through its three log-power bins; as
-    ``figures/regularisation.py``)."""
-    x = eps[-window:] - eps[-window:].mean(axis=0, keepdims=True)
-    if not np.any(x):
-        return None
-    x = x * np.hanning(x.shape[0])[:, None]
-    pad = 16 * x.shape[0]
-    psd = (np.abs(np.fft.rfft(x, n=pad, axis=0)) ** 2).sum(axis=1)
-    j = int(np.argmax(psd[1:-1])) + 1
-    lo, mid, hi = np.log(psd[j - 1 : j + 2] + 1e-300)
-    denom = lo - 2 * mid + hi
-    shift = 0.5 * (lo - hi) / denom if denom < 0 else 0.0
-    return float(pad * dt / (j + shift))
-
-
 def _settings(study: dict, solver: str, n: int) -> list[dict]:
     """Every (family, setting) of a study for one solver at its default n."""
     from simulate.scene import load_scene
@@ -344,11 +327,13 @@ def _periodic(res) -> bool:
 
 def observables(res) -> dict:
     """Period, fluxes, max|eps| and wave size of the last periods of a run."""
+    from simulate.analysis import dominant_period
+
     s = res.summary()
     T = res.scene.period_s
     dt = res.t[1] - res.t[0]
     return {
-        "period": fine_period(res.eps, dt, int(round(30 * T / dt))),
+        "period": dominant_period(res.eps[-int(round(30 * T / dt)) :], dt),
         "period_summary": s["period_s"],
         "net_flux": s["net_flow_m3_per_s"],
         "osc_flux": s["osc_flow_m3_per_s"],

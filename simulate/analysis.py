@@ -12,8 +12,8 @@ saved frames (default ten, as the paper does for the wave size).
   10 %, 1 % high) but cannot see a wave longer than the tube: a half-sine
   ``sin(pi z/L)`` reads 0.90 ``L`` (not ``2L``), a half-cosine 1.6 ``L``
   (measured in ``tests/simulate/test_analysis.py``).
-* **Period**: the dominant temporal frequency of :math:`\epsilon`, averaged over
-  the tube.
+* **Period**: the dominant temporal frequency of :math:`\epsilon`, summed over
+  the tube (Hann window, the peak refined between bins).
 * **Net and oscillating flow**: the time mean of :math:`Q(z,t)` averaged over
   :math:`z`, and :math:`\sqrt2` times its standard deviation in time averaged
   over :math:`z` (the amplitude of a cosine).
@@ -68,15 +68,24 @@ def wave_size(a: np.ndarray, L: float, periodic: bool) -> float:
 
 
 def dominant_period(eps: np.ndarray, dt: float) -> float | None:
-    """Dominant temporal period [s] of frames ``eps`` ``(n_t, N)`` saved every ``dt``."""
+    """Dominant temporal period [s] of frames ``eps`` ``(n_t, N)`` saved every ``dt``.
+
+    Hann window in time, zero padding x16, the power summed over the tube, and
+    the peak refined by a parabola through the log power of its three bins: an
+    unrefined periodogram of ten periods saved at T/10 moves in bins of ~1.2 %,
+    too coarse for a 0.1 % period (``figures/work_precision.py`` measures it).
+    """
     x = eps - eps.mean(axis=0, keepdims=True)
-    if not np.any(x):
+    if x.shape[0] < 4 or not np.any(x):
         return None
-    pad = 8 * x.shape[0]
-    psd = (np.abs(np.fft.rfft(x, n=pad, axis=0)) ** 2).mean(axis=1)
-    freq = np.fft.rfftfreq(pad, d=dt)
-    j = int(np.argmax(psd[1:])) + 1
-    return 1.0 / freq[j]
+    x = x * np.hanning(x.shape[0])[:, None]
+    pad = 16 * x.shape[0]
+    psd = (np.abs(np.fft.rfft(x, n=pad, axis=0)) ** 2).sum(axis=1)
+    j = int(np.argmax(psd[1:-1])) + 1
+    lo, mid, hi = np.log(psd[j - 1 : j + 2] + 1e-300)
+    denom = lo - 2 * mid + hi
+    shift = 0.5 * (lo - hi) / denom if denom < 0 else 0.0
+    return float(pad * dt / (j + shift))
 
 
 def flow_stats(Q: np.ndarray) -> tuple[float, float]:

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.analysis import classify_features, classify_pattern, pattern_features, wave_size
+from simulate.analysis import (
+    classify_features,
+    classify_pattern,
+    dominant_period,
+    pattern_features,
+    wave_size,
+)
 
 N, NT = 64, 200
 Z = np.arange(N) / N  # z / L
@@ -69,3 +75,17 @@ def test_wave_size_closed_cannot_see_a_wave_longer_than_the_tube(shape, expected
     # the half-sine (half-cosine) of the tube: a wavelength of 2 L, read as ~L
     a = 1 + 0.05 * shape(np.pi * ZC) * np.cos(2 * np.pi * T)
     assert wave_size(a, 1.0, periodic=False) == pytest.approx(expected, abs=0.03)  # the padded grid
+
+
+@pytest.mark.parametrize("period", [98.84, 93.0, 131.3])
+def test_period_is_refined_between_bins(period):
+    # ten-ish periods saved at T/10, as the summary sees them: the raw bins are
+    # ~1.2 % apart, the refined peak is within 0.1 %
+    dt = 9.884
+    t = np.arange(101)[:, None] * dt
+    eps = 0.05 * np.cos(2 * np.pi * (Z - t / period))
+    assert dominant_period(eps, dt) == pytest.approx(period, rel=1e-3)
+
+
+def test_period_of_a_still_field_is_none():
+    assert dominant_period(np.ones((20, N)), 1.0) is None
