@@ -14,7 +14,7 @@ same rtol and saves), the same seeds, one run at a time per process on
 wall time is extrapolated to all runs (stated in the output).
 
     python tests/benchmarks/bench_ensemble.py [--runs 300] [--periods 200] [--workers 2]
-        [--method fd] [--numba-sample 20]
+        [--method fd] [--rtol R] [--numba-rtol R] [--numba-sample 20]
 
 Not collected by pytest.
 """
@@ -123,6 +123,13 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--method", default="fd", choices=["fd", "spectral"])
     ap.add_argument("--rtol", type=float, default=None, help="default: the scene's (1e-6)")
+    ap.add_argument(
+        "--numba-rtol",
+        type=float,
+        default=None,
+        help="the baseline's rtol (default: --rtol); at equal accuracy (1e-3 at 10 periods, "
+        "docs/baselines.md) ours needs 3.16e-6 and LSODA 1e-6",
+    )
     ap.add_argument("--numba-sample", type=int, default=20, help="0: skip numba")
     args = ap.parse_args(argv)
     from simulate.provenance import machine
@@ -155,14 +162,16 @@ def main(argv=None) -> None:
         sample = np.array_split(np.arange(k), args.workers)
         start = time.perf_counter()
         with ctx.Pool(args.workers) as pool:
-            nparts = pool.map(numba_runs, [(args.periods, args.rtol, list(s)) for s in sample])
+            nrtol = args.numba_rtol or args.rtol
+            nparts = pool.map(numba_runs, [(args.periods, nrtol, list(s)) for s in sample])
         nwall = time.perf_counter() - start
         compile_s = nwall - max(p[0] for p in nparts)
         per_proc = max(p[0] / max(len(s), 1) for p, s in zip(nparts, sample, strict=True))
         est = per_proc * args.runs / args.workers
         nclasses = Counter(c for p in nparts for c in p[2])
         print(
-            f"numba LSODA: {k} runs on {args.workers} processes in {nwall:.1f} s "
+            f"numba LSODA (rtol {_scene('fd', 1, nrtol).numerics.rtol:g}): {k} runs on "
+            f"{args.workers} processes in {nwall:.1f} s "
             f"(of which about {compile_s:.1f} s start-up and compilation); "
             f"{per_proc:.3f} s per run per process; estimated for {args.runs} runs: "
             f"{est:.1f} s (+ compilation); classes of the sample {dict(nclasses)}"
