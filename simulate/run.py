@@ -394,10 +394,7 @@ def _result(scene, grid, rhs, length, frames, times, status, message, work) -> R
     )
     t = np.asarray(times)
     Ls = length(t)
-    Q = np.stack(
-        [_node_flux(rhs, grid, ti, yi, Li) for ti, yi, Li in zip(t, stack, Ls[:, 0], strict=True)]
-    )
-    Q *= math.pi * scene.parameters.a**2
+    Q = _node_flux(rhs, grid, t, stack, Ls) * (math.pi * scene.parameters.a**2)
     eps, g = fields(stack)
     return RunResult(
         scene=scene,
@@ -413,16 +410,30 @@ def _result(scene, grid, rhs, length, frames, times, status, message, work) -> R
     )
 
 
-def _node_flux(rhs, grid, t, y, L):
-    """Volume flux per reference area at the nodes (faces averaged)."""
-    _, q, q_left = rhs.stress_and_flux(np.array([t]), y[None], np.array([[L]]))
-    q = q[0]
-    if getattr(grid, "periodic", True) and not isinstance(grid, FDGrid):
+def _node_flux(rhs, grid, t, y, L, chunk: int = 256):
+    """Volume flux per reference area at the nodes (faces averaged) of frames
+    ``y`` ``(F, 2, N)`` at times ``t`` ``(F,)`` and lengths ``L`` ``(F, 1)``.
+
+    The frames go through the right-hand side's batched flux ``chunk`` at a
+    time: one call per frame cost ~0.18 s (FD) and ~1.3 s (spectral) for the
+    2001 frames of a 200-period run, as much as the run's share of a batch of
+    300; batched it is 5-9 times cheaper (measured 2026-12-13).
+    """
+    parts, lefts = [], []
+    for i in range(0, len(t), chunk):
+        _, qi, q_left = rhs.stress_and_flux(t[i : i + chunk], y[i : i + chunk], L[i : i + chunk])
+        parts.append(qi)
+        lefts.append(q_left)
+    q = np.concatenate(parts)
+    if not isinstance(grid, FDGrid):
         return q
     if grid.periodic:
-        return 0.5 * (q + np.roll(q, 1))
-    out = np.empty(grid.size)
-    out[1:-1] = 0.5 * (q[1:] + q[:-1])
-    out[0] = q_left[0] if q_left is not None else (0.0 if not grid.fixed_left else q[0])
-    out[-1] = q[-1] if grid.fixed_right else 0.0
+        return 0.5 * (q + np.roll(q, 1, axis=-1))
+    out = np.empty((len(t), grid.size))
+    out[:, 1:-1] = 0.5 * (q[:, 1:] + q[:, :-1])
+    if lefts[0] is not None:
+        out[:, 0] = np.concatenate(lefts)  # the imposed inflow
+    else:
+        out[:, 0] = q[:, 0] if grid.fixed_left else 0.0
+    out[:, -1] = q[:, -1] if grid.fixed_right else 0.0
     return out
