@@ -29,10 +29,10 @@ Command
     plumbing for the tests.
 
 Runtime
-    300 seeds of 200 periods: 640 s wall on the two cores (2026-12-13, at
-    ``nice 10`` on a machine with load 8-10 from other jobs; the batched
-    ensemble benchmark ``tests/benchmarks/bench_ensemble.py`` measures it on a
-    quiet machine).  Plotting with the settling analysis of 300 runs: 34 s.
+    300 seeds of 200 periods: 117 s wall on the two quiet cores (the
+    ensemble alone, 2026-12-13, load 1.1; 640 s at ``nice 10`` beside other
+    jobs at load 8-10, before the flux of the saved frames was batched).
+    Plotting with the settling analysis of 300 runs: 34 s.
     ``--quick``: about 10 s.
 """
 
