@@ -31,10 +31,9 @@ Command
     12 periods, 32 points per λ_lin) checks the plumbing for the tests.
 
 Runtime
-    Full: 108 runs (2 s at 0.5 λ_lin to 10 s at 4 λ_lin each), measured
-    12.3 min with ``--workers 1`` while a two-process ensemble shared the two
-    cores (6.9 min of CPU in all, so about 4 min on two free cores: not
-    measured); the time is in the JSON.  ``--quick`` about 5 s (10 s under load);
+    Full: 108 runs, 66 s with ``--workers 1`` on a quiet machine (2026-12-13,
+    after dense output and the leaner right-hand side; 12.3 min before, with
+    the same 108 wave sizes); the time is in the JSON.  ``--quick`` about 5 s (10 s under load);
     ``--plot-only`` about 4 s.
 """
 

@@ -34,10 +34,9 @@ Command
     (into ``runs/fig5_quick`` unless ``--runs``).
 
 Runtime
-    Full: 60 runs of 80 periods, 343 s wall (5.7 min, measured with
-    ``--workers 2`` on the two cores shared with other jobs, load about 4; a
-    run took 10 s median under that load, 3 to 5 s alone), in the JSON
-    (``wall_s``).  ``--quick``: about 11 s (its test 8 s).
+    Full: 60 runs of 80 periods, 54 s with ``--workers 1`` on a quiet machine
+    (2026-12-13; 343 s before this session's stepper, with the same map), in the
+    JSON (``wall_s``).  ``--quick``: about 11 s (its test 8 s).
     ``--plot-only`` (settling of 60 runs): 7 s.
 """
 
