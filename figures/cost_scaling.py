@@ -45,7 +45,6 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -154,7 +153,7 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     biasing the ones that happened to run then."""
     from tqdm import tqdm
 
-    from simulate.provenance import machine
+    from simulate.provenance import code_commit, machine
 
     jobs = [
         ("n", m, reg, n, 2.0, r) for (m, reg), ns in proto["n"].items() for n in ns for r in RTOLS
@@ -166,7 +165,7 @@ def simulate_all(proto: dict, progress: bool) -> dict:
         for r in RTOLS
     ]
     start = time.perf_counter()
-    data = {"machine_start": machine(), "simulate_commit": _commit(), "records": []}
+    data = {"machine_start": machine(), "simulate_commit": code_commit(), "records": []}
     data["protocol"] = {k: v for k, v in proto.items() if k != "n"} | {
         "n": {f"{m} {reg}": ns for (m, reg), ns in proto["n"].items()},
         "rtols": RTOLS,
@@ -388,26 +387,6 @@ def report(data: dict) -> str:
             f"{s['ratio']:.2f}{tag}"
         )
     return "\n".join(lines)
-
-
-def _commit() -> dict:
-    """The commit of the ``simulate`` package imported (a checkout, or a snapshot
-    exported with ``git archive`` and a ``COMMIT`` file beside it)."""
-    import simulate
-
-    where = Path(simulate.__file__).resolve().parent.parent
-    if (where / "COMMIT").is_file():
-        return {"commit": (where / "COMMIT").read_text().strip(), "dirty": [], "path": str(where)}
-
-    def git(*args):
-        done = subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
-        return done.stdout.strip()
-
-    return {
-        "commit": git("log", "-1", "--format=%h", "--", "simulate"),
-        "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
-        "path": str(where),
-    }
 
 
 def main(argv: list[str] | None = None) -> int:

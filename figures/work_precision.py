@@ -61,7 +61,6 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -403,7 +402,7 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
     """Run the studies in ``only``; the others are kept from ``previous`` (same protocol)."""
     from tqdm import tqdm
 
-    from simulate.provenance import machine
+    from simulate.provenance import code_commit, machine
 
     data = {"protocol": proto}
     if previous and previous.get("protocol") == json.loads(json.dumps(proto)):
@@ -419,31 +418,11 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
                 "wall_s": time.perf_counter() - start,
                 "machine_start": before,
                 "machine_end": machine(),
-                "simulate_commit": _commit(),
+                "simulate_commit": code_commit(),
             }
     bar.close()
     data["total_wall_s"] = sum(data[k]["wall_s"] for k in "abc" if k in data)
     return data
-
-
-def _commit() -> dict:
-    """The commit of the ``simulate`` package imported (a checkout, or a snapshot
-    exported with ``git archive`` and a ``COMMIT`` file beside it)."""
-    import simulate
-
-    where = Path(simulate.__file__).resolve().parent.parent
-    if (where / "COMMIT").is_file():
-        return {"commit": (where / "COMMIT").read_text().strip(), "dirty": [], "path": str(where)}
-
-    def git(*args):
-        done = subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
-        return done.stdout.strip()
-
-    return {
-        "commit": git("log", "-1", "--format=%h", "--", "simulate"),
-        "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
-        "path": str(where),
-    }
 
 
 def main(argv: list[str] | None = None) -> int:

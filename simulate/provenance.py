@@ -5,9 +5,10 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
+import subprocess
 from pathlib import Path
 
-__all__ = ["machine"]
+__all__ = ["machine", "code_commit"]
 
 
 def machine() -> dict:
@@ -36,4 +37,28 @@ def machine() -> dict:
         "scipy": scipy.__version__,
         "platform": platform.platform(),
         "loadavg": load,
+    }
+
+
+def code_commit() -> dict:
+    """The commit of the ``simulate`` package imported: a checkout (its last commit
+    touching ``simulate/`` and any uncommitted changes there), or a snapshot
+    exported with ``git archive`` with a ``COMMIT`` file beside it."""
+    import simulate
+
+    where = Path(simulate.__file__).resolve().parent.parent
+    if (where / "COMMIT").is_file():
+        return {"commit": (where / "COMMIT").read_text().strip(), "dirty": [], "path": str(where)}
+
+    def git(*args):
+        try:
+            done = subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
+        except OSError:  # no git on this machine
+            return ""
+        return done.stdout.strip()
+
+    return {
+        "commit": git("log", "-1", "--format=%h", "--", "simulate"),
+        "dirty": git("status", "--porcelain", "--", "simulate").splitlines(),
+        "path": str(where),
     }
