@@ -99,8 +99,9 @@ def test_resume_runs_only_what_is_missing(tmp_path):
 def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     # Ctrl-C (SIGINT to the process group) once a batch of two runs is stored, then
     # the same command again: what an interruption loses is the batch in flight.
-    args = [sys.executable, "-m", "simulate.cli", "ensemble", "fig3", "--seeds", "4", "-o", "out"]
-    args += ["--set", "run.periods=6", "--workers", "1", "--members", "2", "--quiet"]
+    # Each batch must outlast the poll below (50 ms) by far: 30 periods take ~1-2 s.
+    args = [sys.executable, "-m", "simulate.cli", "ensemble", "fig3", "--seeds", "6", "-o", "out"]
+    args += ["--set", "run.periods=30", "--workers", "1", "--members", "2", "--quiet"]
     out = tmp_path / "out"
     p = subprocess.Popen(
         args, cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True
@@ -114,12 +115,12 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     err = p.communicate(timeout=30)[1]
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
     stored = {e["run"] for e in index(out)["runs"]}
-    assert {"seed-00000", "seed-00001"} <= stored and len(stored) < 4
+    assert {"seed-00000", "seed-00001"} <= stored and len(stored) < 6
     before = stamps(out)
     r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     after = stamps(out)
-    assert len(after) == 4 and all(after[n] == before[n] for n in before)
+    assert len(after) == 6 and all(after[n] == before[n] for n in before)
 
 
 def test_a_failed_run_is_recorded_and_the_others_complete(tmp_path):
