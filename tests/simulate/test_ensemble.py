@@ -103,8 +103,15 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     args = [sys.executable, "-m", "simulate.cli", "ensemble", "fig3", "--seeds", "6", "-o", "out"]
     args += ["--set", "run.periods=30", "--workers", "1", "--members", "2", "--quiet"]
     out = tmp_path / "out"
+    # A shell without job control starts background jobs with SIGINT ignored, and
+    # Python keeps an inherited SIG_IGN: restore the default so the child sees Ctrl-C.
     p = subprocess.Popen(
-        args, cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True
+        args,
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:  # the index is replaced atomically: always readable
