@@ -11,13 +11,22 @@ independent standard normal coefficients scaled so that the spatial standard
 deviation of :math:`\epsilon` equals ``amplitude``.  The field is then the same
 function of :math:`z/L` at every grid size, so refinement studies compare like
 with like.  ``"white"`` is the paper's independent noise per grid point.
+
+A saved state (``[initial] state = "run.npz"``) continues a run: its last
+complete frame, radius and chemical, resampled to this scene's grid (spectrally
+on the Fourier grid, linearly on the finite-volume one), for the same tube.
 """
 
 from __future__ import annotations
 
+import json
+import math
+
 import numpy as np
 
-__all__ = ["radius_perturbation", "initial_state"]
+from .grids import SpectralGrid
+
+__all__ = ["radius_perturbation", "initial_state", "saved_state", "resample"]
 
 
 def _basis(boundary: str, m: int, xi: np.ndarray) -> list[np.ndarray]:
@@ -101,6 +110,8 @@ def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarra
         radius through zero somewhere (rather than folding it to ``|1 + eps|``).
     """
     xi = grid.nodes(np.array([L]))[0] / L
+    if initial.kind == "state":
+        return _project(grid, saved_state(initial.state, boundary, grid, L), L)
     direction = getattr(initial, "direction", 0)
     if direction and boundary != "periodic":
         raise InitialStateError("[initial] direction needs a periodic tube")
@@ -130,6 +141,45 @@ def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarra
     return y
 
 
+def saved_state(path: str, boundary: str, grid, L: float) -> np.ndarray:
+    """The last complete frame of the run saved at ``path``, as a state ``(1, 2, N)``
+    on ``grid`` (resampled if the run had another number of points).
+
+    Raises
+    ------
+    InitialStateError
+        If the file is not a run's ``.npz``, or its tube differs (length, ends).
+    """
+    what = f"[initial] state = {path!r}"
+    try:
+        with np.load(path) as data:
+            eps, c, L_saved = data["eps"], data["c"], data["L"]
+            meta = json.loads(str(data["meta"]))
+    except (OSError, ValueError, KeyError) as exc:
+        raise InitialStateError(f"{what}: not a saved run ({_one_line(exc)})") from None
+    saved_boundary = meta.get("scene", {}).get("tube", {}).get("boundary")
+    if saved_boundary != boundary:
+        raise InitialStateError(f"{what}: saved from a {saved_boundary} tube, not {boundary}")
+    ok = np.flatnonzero(np.all(np.isfinite(eps), axis=1) & np.all(np.isfinite(c), axis=1))
+    if not ok.size:
+        raise InitialStateError(f"{what}: the run has no complete frame")
+    j = ok[-1]
+    if not math.isclose(float(L_saved[j]), L, rel_tol=1e-9):
+        raise InitialStateError(
+            f"{what}: its tube is {float(L_saved[j]):.6g} m long, this scene's {L:.6g} m"
+        )
+    A = (1 + eps[j]) ** 2
+    y = np.stack([A, c[j] * A])[None]
+    if y.shape[-1] != grid.size:
+        periodic = boundary == "periodic"
+        y = resample(y, grid.n, isinstance(grid, SpectralGrid), periodic)
+    return y
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def _project(grid, y: np.ndarray, L: float) -> np.ndarray:
     """Remove from the initial state the modes the dynamics cannot hold (the
     cut-off band).  The deviation from equilibrium is projected, not the state:
@@ -141,3 +191,27 @@ def _project(grid, y: np.ndarray, L: float) -> np.ndarray:
     if getattr(grid, "fixed_right", False):
         out[..., -1] = 1.0
     return out
+
+
+def resample(y: np.ndarray, n_new: int, spectral: bool, periodic: bool) -> np.ndarray:
+    """Fields ``(..., N)`` on a grid of ``n_new`` points of the same tube."""
+    N = y.shape[-1]
+    if spectral:
+        spec = np.fft.rfft(y, axis=-1)
+        out = np.zeros(y.shape[:-1] + (n_new // 2 + 1,), dtype=complex)
+        out[..., : spec.shape[-1]] = spec
+        if N % 2 == 0 and n_new > N:
+            out[..., N // 2] *= 0.5  # split the old Nyquist mode between +/- frequencies
+        return np.fft.irfft(out, n=n_new, axis=-1) * (n_new / N)
+    xi_old = np.arange(N) / (N if periodic else N - 1)
+    size_new = n_new if periodic else n_new + 1
+    xi_new = np.arange(size_new) / (n_new if periodic else n_new)
+    if periodic:
+        ext = np.concatenate([y, y[..., :1]], axis=-1)
+        xi_old = np.arange(N + 1) / N
+        return np.stack([np.interp(xi_new, xi_old, row) for row in ext.reshape(-1, N + 1)]).reshape(
+            y.shape[:-1] + (size_new,)
+        )
+    return np.stack([np.interp(xi_new, xi_old, row) for row in y.reshape(-1, N)]).reshape(
+        y.shape[:-1] + (size_new,)
+    )

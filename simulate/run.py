@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .grids import FDGrid, SpectralGrid
-from .initial import initial_state
+from .initial import initial_state, resample
 from .result import RunResult
 from .rhs import RightHandSide, fields
 from .stepper import integrate
@@ -96,30 +96,6 @@ def _check(grid, L_of_t):
         return out
 
     return check
-
-
-def _interpolate(y: np.ndarray, n_new: int, spectral: bool, periodic: bool) -> np.ndarray:
-    """Fields ``(..., N)`` on a grid of ``n_new`` points of the same tube."""
-    N = y.shape[-1]
-    if spectral:
-        spec = np.fft.rfft(y, axis=-1)
-        out = np.zeros(y.shape[:-1] + (n_new // 2 + 1,), dtype=complex)
-        out[..., : spec.shape[-1]] = spec
-        if N % 2 == 0 and n_new > N:
-            out[..., N // 2] *= 0.5  # split the old Nyquist mode between +/- frequencies
-        return np.fft.irfft(out, n=n_new, axis=-1) * (n_new / N)
-    xi_old = np.arange(N) / (N if periodic else N - 1)
-    size_new = n_new if periodic else n_new + 1
-    xi_new = np.arange(size_new) / (n_new if periodic else n_new)
-    if periodic:
-        ext = np.concatenate([y, y[..., :1]], axis=-1)
-        xi_old = np.arange(N + 1) / N
-        return np.stack([np.interp(xi_new, xi_old, row) for row in ext.reshape(-1, N + 1)]).reshape(
-            y.shape[:-1] + (size_new,)
-        )
-    return np.stack([np.interp(xi_new, xi_old, row) for row in y.reshape(-1, N)]).reshape(
-        y.shape[:-1] + (size_new,)
-    )
 
 
 def batch_key(scene) -> str:
@@ -229,7 +205,7 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
                 [initial_state(sc.initial, tube.boundary, grid, L0, rhs) for sc in scenes]
             )
         else:
-            y = _interpolate(y, n, spectral, periodic)
+            y = resample(y, n, spectral, periodic)
         inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
         seg_t = np.concatenate([[t0], inside])
         if t0 < bounds[seg + 1] < t_save[-1]:
@@ -286,7 +262,7 @@ def _result(scene, grid, rhs, length, frames, times, status, message, work) -> R
     periodic = scene.tube.boundary == "periodic"
     N = grid.size
     stack = np.stack(
-        [_interpolate(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames]
+        [resample(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames]
     )
     t = np.asarray(times)
     Ls = length(t)

@@ -85,7 +85,16 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "tube": ("length", "length_m", "boundary"),
     "flow": ("J_net", "J_osc", "omega"),
     "growth": ("final_length", "final_length_m", "duration_periods", "rate_m_per_s"),
-    "initial": ("noise", "mode", "amplitude", "direction", "seed", "noise_basis", "noise_modes"),
+    "initial": (
+        "noise",
+        "mode",
+        "amplitude",
+        "direction",
+        "state",
+        "seed",
+        "noise_basis",
+        "noise_modes",
+    ),
     "run": ("periods", "t_end_s", "save_every_s"),
     "numerics": (
         "method",
@@ -108,9 +117,10 @@ _ALTERNATIVES: dict[tuple[str, str], tuple[str, ...]] = {
     ("growth", "final_length_m"): ("final_length",),
     ("growth", "duration_periods"): ("rate_m_per_s",),
     ("growth", "rate_m_per_s"): ("duration_periods",),
-    ("initial", "noise"): ("mode", "amplitude", "direction"),
-    ("initial", "mode"): ("noise",),
-    ("initial", "amplitude"): ("noise",),
+    ("initial", "noise"): ("mode", "amplitude", "direction", "state"),
+    ("initial", "mode"): ("noise", "state"),
+    ("initial", "amplitude"): ("noise", "state"),
+    ("initial", "state"): ("noise", "mode", "amplitude", "direction"),
     ("run", "periods"): ("t_end_s",),
     ("run", "t_end_s"): ("periods",),
     ("numerics", "rtol"): ("dt_s",),
@@ -157,6 +167,9 @@ class Initial:
     periodic tubes): 0 for a cosine of the radius (a standing wave, which the
     mirror symmetry keeps for a long time), +1 or -1 for the linear mode that
     travels towards +z or -z (radius and chemical from its eigenvector).
+    ``"state"``: the last complete frame of a saved run (``state``, the path of
+    its ``.npz``), radius and chemical, resampled to this scene's grid: a run
+    continued (its clock starts again at 0).
     """
 
     kind: str
@@ -166,6 +179,7 @@ class Initial:
     noise_basis: str
     noise_modes: int
     direction: int = 0
+    state: str | None = None
 
 
 @dataclass(frozen=True)
@@ -224,6 +238,8 @@ class Scene:
         i, nu = self.initial, self.numerics
         if i.kind == "noise":
             initial: dict = {"noise": i.amplitude}
+        elif i.kind == "state":
+            initial = {"state": i.state}
         else:
             initial = {"mode": i.mode, "amplitude": i.amplitude, "direction": i.direction}
         initial |= {"seed": i.seed, "noise_basis": i.noise_basis, "noise_modes": i.noise_modes}

@@ -330,10 +330,20 @@ def _numerics(nu: _Table, tube: Tube, run: Run) -> Numerics:
 
 def _initial(i: _Table, numerics: Numerics) -> Initial:
     n = numerics.n
-    which = i.one_of("noise", "mode")
     basis = i.choice("noise_basis", "modes", NOISE_BASES)
     count = i.integer("noise_modes", 32, low=1)
     seed = i.integer("seed", 0, low=0)
+    if i.has("state"):
+        for other in ("noise", "mode", "amplitude", "direction"):
+            if i.has(other):
+                raise i.error(f"state and {other} are both given; a saved state is the whole start")
+        path = i.table["state"]
+        if not isinstance(path, str) or not path:
+            raise i.error(f"state must be the path of a run's .npz, got {_fmt(path)}")
+        if not Path(path).is_file():
+            raise i.error(f"state = {path!r}: no such file")
+        return Initial("state", 0.0, 0, seed, basis, count, 0, state=path)
+    which = i.one_of("noise", "mode")
     if which == "mode":
         mode = i.integer("mode", 1, low=1)
         if 2 * mode >= n:

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.run import _interpolate, run
+from simulate.initial import resample
+from simulate.run import run
 from simulate.scene import load_scene
 
 
@@ -35,7 +36,7 @@ def test_refinement_interpolation_keeps_the_field(spectral):
     n = 32
     xi = np.arange(n) / n
     f = 1 + 0.1 * np.cos(2 * np.pi * xi) + 0.05 * np.sin(6 * np.pi * xi)
-    fine = _interpolate(f[None], 2 * n, spectral=spectral, periodic=True)[0]
+    fine = resample(f[None], 2 * n, spectral=spectral, periodic=True)[0]
     xi2 = np.arange(2 * n) / (2 * n)
     exact = 1 + 0.1 * np.cos(2 * np.pi * xi2) + 0.05 * np.sin(6 * np.pi * xi2)
     # spectral: exact for a band-limited field; linear: the midpoint error bound
