@@ -168,8 +168,8 @@ class Initial:
     mirror symmetry keeps for a long time), +1 or -1 for the linear mode that
     travels towards +z or -z (radius and chemical from its eigenvector).
     ``"state"``: the last complete frame of a saved run (``state``, the path of
-    its ``.npz``), radius and chemical, resampled to this scene's grid: a run
-    continued (its clock starts again at 0).
+    its ``.npz``, relative to the working directory), radius and chemical,
+    resampled to this scene's grid: a run continued (its clock starts again at 0).
     """
 
     kind: str
