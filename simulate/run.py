@@ -192,6 +192,7 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     work = [
         {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "batch_size": M} for _ in range(M)
     ]
+    steps_h = [[np.inf, 0.0, 0.0, 0] for _ in range(M)]  # min, max, sum, count of chosen steps
     live = list(range(M))  # members still running, in the order of ``y``
     y = None
     grid = rhs = None
@@ -230,6 +231,10 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             work[i]["rejected"] += int(res.stats.rejected[row])
             work[i]["nfev"] += int(res.stats.nfev)
             work[i]["wall_s"] += res.stats.wall_s
+            st, h = res.stats, steps_h[i]
+            h[0], h[1] = min(h[0], float(st.h_min[row])), max(h[1], float(st.h_max[row]))
+            h[2] += float(st.h_sum[row])
+            h[3] += int(st.h_count[row])
             saved = int(res.saved[row])
             keep = np.isin(seg_t[:saved], t_save)
             keep[0] = seg == 0
@@ -250,6 +255,13 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     results = []
     for i, sc in enumerate(scenes):
         work[i]["cg_iterations"] = cg
+        h_min, h_max, h_sum, count = steps_h[i]
+        # the step sizes the controller chose (the last step, clipped to the end, aside)
+        work[i] |= {
+            "dt_min_s": h_min if count else None,
+            "dt_mean_s": h_sum / count if count else None,
+            "dt_max_s": h_max if count else None,
+        }
         results.append(
             _result(sc, grid, rhs, length, frames[i], times[i], status[i], message[i], work[i])
         )

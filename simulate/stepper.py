@@ -64,12 +64,21 @@ _SAFE, _FAC_MIN, _FAC_MAX = 0.9, 0.2, 10.0
 
 @dataclass
 class StepperStats:
-    """Work done, per member."""
+    """Work done, per member.
+
+    ``h_min``, ``h_max`` and ``h_sum`` (with ``h_count``) are over the accepted
+    steps that the controller chose, not the last one that lands on the end
+    time: a step size that does not move with ``rtol`` is set by stability.
+    """
 
     steps: np.ndarray
     rejected: np.ndarray
     nfev: int = 0  # right-hand-side calls for the whole batch
     wall_s: float = 0.0
+    h_min: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    h_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    h_sum: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    h_count: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 @dataclass
@@ -181,7 +190,14 @@ def integrate(
     next_save = np.ones(M, dtype=int)  # per member, the next frame to write
     status = ["ok"] * M
     message = [""] * M
-    stats = StepperStats(steps=np.zeros(M, dtype=int), rejected=np.zeros(M, dtype=int))
+    stats = StepperStats(
+        steps=np.zeros(M, dtype=int),
+        rejected=np.zeros(M, dtype=int),
+        h_min=np.full(M, np.inf),
+        h_max=np.zeros(M),
+        h_sum=np.zeros(M),
+        h_count=np.zeros(M, dtype=int),
+    )
     start = _time.perf_counter()
 
     # The working set: compact arrays of the running members, global indices ``idx``.
@@ -208,11 +224,13 @@ def integrate(
     while idx.size:
         if dt is not None:
             t_new = t_first + (n_fixed + 1) * dt
-            t_new = np.where(t_new >= t_end - tiny, t_end, t_new)
+            chosen = t_new < t_end - tiny  # not the last step, clipped to the end time
+            t_new = np.where(chosen, t_new, t_end)
             ha = t_new - t
         else:
             # As DOPRI5: stretch the step by up to 1 % rather than leave a sliver.
             ha = np.where(t + 1.01 * h >= t_end - tiny, t_end - t, h)
+        chosen = ha == h  # not stretched or clipped to the end time
         hb = _bcast(ha)
         ks = [f]
         for s_i in range(1, len(tab.c)):
@@ -271,6 +289,13 @@ def integrate(
         else:
             stats.steps[idx[accept]] += 1
             stats.rejected[idx[~accept]] += 1
+        took = accept & chosen
+        if took.any():
+            g, hs = idx[took], ha[took]
+            stats.h_min[g] = np.minimum(stats.h_min[g], hs)
+            stats.h_max[g] = np.maximum(stats.h_max[g], hs)
+            stats.h_sum[g] += hs
+            stats.h_count[g] += 1
 
         failed: dict[int, str] = {}  # working-set row -> reason
         for row in () if all_accepted else np.flatnonzero(~accept):

@@ -137,3 +137,38 @@ def test_every_tableau_has_consistent_weights():
         assert sum(tab.b) == pytest.approx(1.0) and sum(tab.b_hat) == pytest.approx(1.0)
         if tab.dense is not None:  # Shampine's extension: d sums to zero
             assert sum(tab.dense) == pytest.approx(0.0, abs=1e-12)
+
+
+def _mean_step(n: int, rtol: float) -> dict:
+    from simulate.run import run
+    from simulate.scene import load_scene
+
+    sets = ['numerics.method="fd"', 'numerics.regularisation="resolve"', f"numerics.n={n}"]
+    sets += [
+        "initial.noise_modes=16",
+        "initial.noise=0.03",
+        "run.periods=2",
+        f"numerics.rtol={rtol}",
+    ]
+    return run(load_scene("fig3", sets)).work
+
+
+def test_the_chosen_step_shows_where_stability_sets_it():
+    # Without the cut-off the finite-volume grid's diffusion limit 4D/dz^2 caps the
+    # step at fine n: there the mean step no longer moves with rtol (measured: n = 512,
+    # 2.01 s against 1.94 s), while on a coarse grid accuracy sets it (n = 64: 13.1 s
+    # against 6.0 s).
+    coarse = [_mean_step(64, r) for r in (1e-4, 1e-6)]
+    fine = [_mean_step(512, r) for r in (1e-4, 1e-6)]
+    for w in coarse + fine:
+        assert 0 < w["dt_min_s"] <= w["dt_mean_s"] <= w["dt_max_s"]
+    assert coarse[0]["dt_mean_s"] / coarse[1]["dt_mean_s"] > 1.8
+    assert fine[0]["dt_mean_s"] / fine[1]["dt_mean_s"] < 1.15
+
+
+def test_fixed_steps_are_reported_as_such():
+    from simulate.run import run
+    from simulate.scene import load_scene
+
+    w = run(load_scene("fig3", ['numerics.method="fd"', "numerics.dt_s=7.0", "run.periods=1"])).work
+    assert w["dt_min_s"] == pytest.approx(7.0) and w["dt_max_s"] == pytest.approx(7.0)
