@@ -185,9 +185,12 @@ MAX_MEMBERS = 32
 def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int) -> list[list[Job]]:
     """``pending`` in groups that can be integrated together, ``members`` at most each."""
     groups: dict[str, list[Job]] = {}
+    keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
     for job in pending:
-        scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
-        groups.setdefault(batch_key(scene), []).append(job)
+        if job.overrides not in keys:
+            scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
+            keys[job.overrides] = batch_key(scene)
+        groups.setdefault(keys[job.overrides], []).append(job)
     out = []
     for group in groups.values():
         size = members or min(MAX_MEMBERS, -(-len(group) // max(workers, 1)))

@@ -192,7 +192,9 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     work = [
         {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "batch_size": M} for _ in range(M)
     ]
-    steps_h = [[np.inf, 0.0, 0.0, 0] for _ in range(M)]  # min, max, sum, count of chosen steps
+    # the step sizes the controller chose, over all segments (the clipped last step aside)
+    h_min, h_max = np.full(M, np.inf), np.zeros(M)
+    h_sum, h_count = np.zeros(M), np.zeros(M, dtype=int)
     live = list(range(M))  # members still running, in the order of ``y``
     y = None
     grid = rhs = None
@@ -225,16 +227,17 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             check=_check(grid, length),
             progress=report,
         )
+        st = res.stats
+        h_min[live] = np.minimum(h_min[live], st.h_min)
+        h_max[live] = np.maximum(h_max[live], st.h_max)
+        h_sum[live] += st.h_sum
+        h_count[live] += st.h_count
         survivors = []
         for row, i in enumerate(live):
-            work[i]["steps"] += int(res.stats.steps[row])
-            work[i]["rejected"] += int(res.stats.rejected[row])
-            work[i]["nfev"] += int(res.stats.nfev)
-            work[i]["wall_s"] += res.stats.wall_s
-            st, h = res.stats, steps_h[i]
-            h[0], h[1] = min(h[0], float(st.h_min[row])), max(h[1], float(st.h_max[row]))
-            h[2] += float(st.h_sum[row])
-            h[3] += int(st.h_count[row])
+            work[i]["steps"] += int(st.steps[row])
+            work[i]["rejected"] += int(st.rejected[row])
+            work[i]["nfev"] += int(st.nfev)
+            work[i]["wall_s"] += st.wall_s
             saved = int(res.saved[row])
             keep = np.isin(seg_t[:saved], t_save)
             keep[0] = seg == 0
@@ -255,12 +258,11 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     results = []
     for i, sc in enumerate(scenes):
         work[i]["cg_iterations"] = cg
-        h_min, h_max, h_sum, count = steps_h[i]
-        # the step sizes the controller chose (the last step, clipped to the end, aside)
+        chose = h_count[i] > 0
         work[i] |= {
-            "dt_min_s": h_min if count else None,
-            "dt_mean_s": h_sum / count if count else None,
-            "dt_max_s": h_max if count else None,
+            "dt_min_s": float(h_min[i]) if chose else None,
+            "dt_mean_s": float(h_sum[i] / h_count[i]) if chose else None,
+            "dt_max_s": float(h_max[i]) if chose else None,
         }
         results.append(
             _result(sc, grid, rhs, length, frames[i], times[i], status[i], message[i], work[i])
