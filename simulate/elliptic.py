@@ -10,26 +10,35 @@ tube deforms.
   in one call (``gtsv``; ``pttrf``/``pttrs`` for the symmetric positive
   definite periodic case, its corners by Sherman--Morrison), so the cost has
   no Python loop over members or points.
-* Spectral (:class:`simulate.grids.SpectralGrid`): :func:`pcg`,
+* Spectral (:class:`simulate.grids.SpectralGrid`): :func:`chebyshev`,
   preconditioned by the operator with the coefficients replaced by their
-  means (diagonal in Fourier space).
-  Measured on the Fig 3 run (n = 128, rtol 1e-9): 9.9 iterations per solve with
-  that preconditioner, 13.7 with the finite-difference operator with the
-  actual coefficients (:class:`CyclicSPD`, spectrally equivalent, ratio of
-  symbols in [1, pi^2/4]), and 7.3 with that operator symmetrically corrected
-  by the Fourier ratio of the symbols, which costs four more FFTs per
-  iteration and was slower overall.  The coefficients vary by less (m by a
-  factor of about 1.6 at ten percent deformation) than the symbols differ.
-  A dense direct solve (``diag(c) - D diag(m) D`` by FFTs, Cholesky per
-  member) halved the solve at n = 128 for one member but lost from four
-  members on, and its round-off (the operator's condition number grows as
-  m k_max^2 / c) spoilt the decay rates of a short stable mode
-  (``tests/simulate/test_theory.py``, L = 0.05 lambda_lin: relative error
-  0.5 against 1e-6 with CG), so it is not used.
+  means (diagonal in Fourier space), whose Rayleigh quotients against the
+  operator lie between the extremes of ``c/mean(c)`` and ``m/mean(m)``: exact
+  eigenvalue bounds, so the iteration needs no inner products and its count
+  is known before it starts.
+
+  Measured on the Fig 3 run (n = 128, 10 periods; 2026-12-13, quiet 2-core
+  machine): at rtol 3.16e-6 the run took 0.227 s with 5.7 Chebyshev
+  iterations per solve against 0.337 s with 9.1 CG iterations (code before
+  this change).  At rtol 1e-10, the energy-norm tolerance 1e-12 gives the same
+  eps(10 T) as CG's residual tolerance 1e-10 (1.4e-9 from a solve at 1e-13
+  for both) with 6.0 iterations against 9.6.  Earlier alternatives, all slower
+  (code in the history, commit 57c9eec): CG on the Fourier coefficients with
+  this preconditioner (three inner products an iteration; its residual test
+  is dominated by the uniform background stress); the finite-difference
+  operator with the actual coefficients as preconditioner (13.7 CG
+  iterations against 9.9; the ratio of its symbol to k^2 spans [1, pi^2/4],
+  more than m varies), or that operator corrected by the ratio of the
+  symbols (7.3 iterations, four more FFTs each); a dense direct solve
+  (``diag(c) - D diag(m) D``, Cholesky per member), which halved the solve
+  for one member but lost from four members on, and whose round-off (the
+  condition number grows as m k_max^2 / c) spoilt the decay rate of a short
+  stable mode (``tests/simulate/test_theory.py``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -38,10 +47,9 @@ from scipy.linalg import lapack
 __all__ = [
     "solve_tridiagonal",
     "solve_cyclic_tridiagonal",
-    "CyclicSPD",
     "solve_cyclic_spd",
-    "pcg",
-    "pcg_fourier",
+    "chebyshev",
+    "chebyshev_iterations",
     "parseval_dot",
     "EllipticError",
 ]
@@ -80,61 +88,6 @@ def solve_tridiagonal(lower, diag, upper, rhs):
     if info != 0:
         raise EllipticError(f"tridiagonal solve failed (LAPACK info {info})")
     return x.reshape(shape)
-
-
-class CyclicSPD:
-    r"""Symmetric positive definite cyclic tridiagonal systems, factorised once.
-
-    Parameters
-    ----------
-    diag
-        ``(M, n)`` diagonals.
-    off
-        ``(M, n)`` couplings: ``off[:, i]`` is the entry ``(i, i+1)`` and
-        ``(i+1, i)``; ``off[:, -1]`` the corners ``(n-1, 0)`` and ``(0, n-1)``.
-
-    The corners are split off symmetrically, :math:`A=T'+\gamma^{-1}ww^T` with
-    :math:`w=\gamma e_0+a\,e_{n-1}`, :math:`\gamma=-A_{00}`, so :math:`T'` is
-    tridiagonal and SPD (``pttrf``, no pivoting) and
-    :math:`A^{-1}f=y-z\,(w\cdot y)/(\gamma+w\cdot z)` with :math:`y=T'^{-1}f`,
-    :math:`z=T'^{-1}w` (Sherman--Morrison).
-    """
-
-    def __init__(self, diag: np.ndarray, off: np.ndarray):
-        M, n = diag.shape
-        self.shape = (M, n)
-        self.gamma = -diag[:, 0]
-        self.a = off[:, -1]
-        d = diag.copy()
-        d[:, 0] *= 2.0
-        d[:, -1] += self.a * self.a / diag[:, 0]
-        e = off.copy()
-        e[:, -1] = 0.0  # no coupling between members
-        self.d, self.e, info = lapack.dpttrf(
-            d.reshape(-1), e.reshape(-1)[:-1], overwrite_d=1, overwrite_e=1
-        )
-        if info != 0:
-            raise EllipticError(f"tridiagonal factorisation failed (LAPACK info {info})")
-        w = np.zeros((M, n))
-        w[:, 0] = self.gamma
-        w[:, -1] = self.a
-        self.z = self._tri(w)
-        self.denom = self.gamma + self._dot_w(self.z)
-
-    def _tri(self, f):
-        x, info = lapack.dpttrs(self.d, self.e, f.reshape(-1, 1))
-        if info != 0:  # pragma: no cover - only for invalid arguments
-            raise EllipticError(f"tridiagonal solve failed (LAPACK info {info})")
-        return x.reshape(self.shape)
-
-    def _dot_w(self, y):
-        return self.gamma * y[:, 0] + self.a * y[:, -1]
-
-    def solve(self, f: np.ndarray) -> np.ndarray:
-        """``A^{-1} f`` for ``f`` of shape ``(M, n)``."""
-        y = self._tri(f)
-        y -= (self._dot_w(y) / self.denom)[:, None] * self.z
-        return y
 
 
 def solve_cyclic_spd(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -199,10 +152,6 @@ def solve_cyclic_tridiagonal(lower, diag, upper, rhs):
     return y - factor[..., None] * zz
 
 
-def _euclid(u, v):
-    return np.einsum("ij,ij->i", u, v)
-
-
 def parseval_dot(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The row-wise real-space inner product of fields given by their ``rfft``
     coefficients (``n`` points, up to the factor ``n``): each complex mode
@@ -219,58 +168,85 @@ def parseval_dot(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     return dot
 
 
-def pcg(
+def chebyshev_iterations(kappa: float, residual_ratio: float, rtol: float) -> int:
+    r"""How many Chebyshev iterations guarantee ``|e|_A <= rtol |x|_A``.
+
+    With the eigenvalues of :math:`M^{-1}A` in :math:`[\lambda_-,\lambda_+]`,
+    :math:`\kappa=\lambda_+/\lambda_-` and :math:`\rho=(\sqrt\kappa-1)/(\sqrt\kappa+1)`,
+    the error after ``k`` iterations obeys :math:`|e_k|_A\le2\rho^k|e_0|_A`, and
+    :math:`|e_0|_A\le|r_0|_{M^{-1}}/\sqrt{\lambda_-}`,
+    :math:`|x|_A\ge|b|_{M^{-1}}/\sqrt{\lambda_+}`.  So ``k`` is the least integer
+    with :math:`2\rho^k\sqrt\kappa\,|r_0|_{M^{-1}}/|b|_{M^{-1}}\le` ``rtol``
+    (``residual_ratio`` is :math:`|r_0|_{M^{-1}}/|b|_{M^{-1}}`).
+    """
+    bound = math.sqrt(kappa) * residual_ratio
+    if bound <= rtol:
+        return 0
+    rho = (math.sqrt(kappa) - 1) / (math.sqrt(kappa) + 1)
+    if rho <= 0.0:
+        return 1  # the preconditioner is the operator: one step is exact
+    return max(1, math.ceil(math.log(2 * bound / rtol) / -math.log(rho)))
+
+
+def chebyshev(
     apply: Callable[[np.ndarray], np.ndarray],
     rhs: np.ndarray,
     x0: np.ndarray,
     precondition: Callable[[np.ndarray], np.ndarray],
+    bounds: tuple[np.ndarray, np.ndarray],
     *,
     rtol: float,
-    maxiter: int = 200,
-    dot: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    dot: Callable[[np.ndarray, np.ndarray], np.ndarray],
 ):
-    """Batched preconditioned CG for ``apply(x) = rhs`` along the last axis.
+    r"""Batched preconditioned Chebyshev iteration for ``apply(x) = rhs``.
 
-    Stops when ``|r| <= rtol |rhs|`` for every member (shape ``(M, n)``), in
-    the norm of ``dot`` (default: the Euclidean row-wise product).
+    Parameters
+    ----------
+    apply, precondition
+        :math:`A` and :math:`M^{-1}`, both symmetric positive definite in
+        ``dot``, on arrays of shape ``(M, n)`` (a leading batch axis).
+    bounds
+        ``(lo, hi)``, shape ``(M,)``: every eigenvalue of :math:`M^{-1}A` lies
+        in ``[lo, hi]`` (``lo > 0``).  They must be true bounds: the
+        iteration amplifies eigencomponents outside them.
+    rtol
+        The relative error reached in the energy norm of each member,
+        :math:`|x-x_*|_A\le` ``rtol`` :math:`|x_*|_A`, guaranteed a priori
+        (:func:`chebyshev_iterations`).
 
     Returns
     -------
     x, iterations
+
+    Notes
+    -----
+    Unlike CG, no inner product is taken inside the loop (the step lengths
+    follow from the bounds), so each iteration costs one ``apply``, one
+    ``precondition`` and two vector updates; and the count is fixed before the
+    loop from the bounds and the first residual, so it needs no convergence
+    test.  The one count serves the whole batch (the worst member's).
     """
-    _rowdot = dot or _euclid
+    lo, hi = (np.asarray(b, dtype=float).reshape(-1, 1) for b in bounds)
     x = x0.copy()
     r = rhs - apply(x)
-    bnorm2 = _rowdot(rhs, rhs)
-    bnorm2 = np.where(bnorm2 > 0, bnorm2, 1.0) * rtol**2
-    if (_rowdot(r, r) <= bnorm2).all():
-        return x, 0
-    zr = precondition(r)
-    p = zr
-    rz = _rowdot(r, zr)
-    for it in range(1, maxiter + 1):
-        Ap = apply(p)
-        # converged members have p = 0: a zero step, not 0 / 0
-        pAp = _rowdot(p, Ap)
-        step = (rz / np.where(pAp > 0, pAp, np.inf))[:, None]
-        x += step * p
-        r -= step * Ap
-        if (_rowdot(r, r) <= bnorm2).all():
-            return x, it
-        zr = precondition(r)
-        rz_new = _rowdot(r, zr)
-        p = zr + (rz_new / np.where(rz != 0, rz, np.inf))[:, None] * p
-        rz = rz_new
-    raise EllipticError(f"conjugate gradients did not converge in {maxiter} iterations")
-
-
-def pcg_fourier(apply, rhs, x0, precond_diag, *, rtol: float, maxiter: int = 200):
-    """:func:`pcg` in real space with a Fourier-diagonal preconditioner (symbol
-    ``(M, n//2 + 1)``).  (The spectral grid runs CG on the Fourier coefficients
-    instead, where this preconditioner costs no FFT.)"""
-    n = rhs.shape[-1]
-
-    def precondition(r):
-        return np.fft.irfft(np.fft.rfft(r) / precond_diag, n=n)
-
-    return pcg(apply, rhs, x0, precondition, rtol=rtol, maxiter=maxiter)
+    z = precondition(r)
+    bb = dot(rhs, precondition(rhs))
+    ratio = np.sqrt(dot(r, z) / np.where(bb > 0, bb, 1.0))
+    k = chebyshev_iterations(float((hi / lo).max()), float(ratio.max()), rtol)
+    theta = 0.5 * (hi + lo)
+    # a member with lo == hi is solved exactly by the first step; a floor on
+    # the half-width keeps the later (zero) steps free of 0 / 0
+    delta = np.maximum(0.5 * (hi - lo), 1e-12 * theta)
+    s1 = theta / delta
+    rho = 1.0 / s1
+    d = z / theta
+    for it in range(k):
+        x += d
+        if it == k - 1:
+            break
+        r -= apply(d)
+        rho_next = 1.0 / (2.0 * s1 - rho)
+        d *= rho_next * rho
+        d += (2.0 * rho_next / delta) * precondition(r)
+        rho = rho_next
+    return x, k

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .elliptic import parseval_dot, pcg, solve_cyclic_spd, solve_tridiagonal
+from .elliptic import chebyshev, parseval_dot, solve_cyclic_spd, solve_tridiagonal
 
 __all__ = ["SpectralGrid", "FDGrid", "BOUNDARIES"]
 
@@ -73,7 +73,11 @@ class _MaskCache:
 
 @dataclass
 class SpectralGrid:
-    """Periodic Fourier grid of ``n`` points (``n`` even)."""
+    """Periodic Fourier grid of ``n`` points (``n`` even).
+
+    ``rtol`` is the relative error of each stress solve in the operator's
+    energy norm (:func:`simulate.elliptic.chebyshev`).
+    """
 
     n: int
     k_cut: float = math.inf
@@ -128,15 +132,18 @@ class SpectralGrid:
         return np.fft.irfft(np.fft.rfft(f) * keep.reshape(shape), n=self.n)
 
     def solve_stress(self, c, m, rhs, L, guess, q_left=None):
-        """Solve ``c s - d/dz(m ds/dz) = rhs`` by preconditioned CG.
+        """Solve ``c s - d/dz(m ds/dz) = rhs`` by preconditioned Chebyshev iteration.
 
         The preconditioner is the same operator with the coefficients replaced
-        by their means, which is diagonal in Fourier space, so CG runs on the
-        Fourier coefficients (two FFT calls per iteration, the real-space inner
-        product by Parseval).  For deformations of ten percent ``m`` varies by a
-        factor of about 1.6, which bounds the preconditioned condition number,
-        and CG converges to ``rtol`` in about ten iterations from a warm start
-        (alternatives measured: :mod:`simulate.elliptic`).
+        by their means, which is diagonal in Fourier space, so the iteration
+        runs on the Fourier coefficients (two FFT calls per iteration, the
+        real-space inner product by Parseval).  Its Rayleigh quotient against
+        the operator lies between the smallest and the largest of ``c/mean(c)``
+        and ``m/mean(m)``: exact eigenvalue bounds, which Chebyshev needs and
+        which make the iteration count known in advance.  For deformations of
+        ten percent ``m`` varies by a factor of about 1.6, and the solve takes
+        about six iterations from a warm start (CG took ten for the same
+        accuracy, with three inner products each: :mod:`simulate.elliptic`).
         """
         return self._irfft(self._solve_hat(c, m, np.fft.rfft(rhs), L, guess))
 
@@ -163,14 +170,23 @@ class SpectralGrid:
             return out
 
         k2 = (2 * math.pi * self._m / L) ** 2
-        symbol = c.mean(axis=-1, keepdims=True) + m.mean(axis=-1, keepdims=True) * k2
+        k2[:, -1] = 0.0  # as in the operator: the Nyquist mode has no derivative
+        c_mean = c.mean(axis=-1, keepdims=True)
+        m_mean = m.mean(axis=-1, keepdims=True)
+        symbol = c_mean + m_mean * k2
+        c_ratio, m_ratio = c / c_mean, m / m_mean
+        bounds = (
+            np.minimum(c_ratio.min(axis=-1), m_ratio.min(axis=-1)),
+            np.maximum(c_ratio.max(axis=-1), m_ratio.max(axis=-1)),
+        )
         if self._dot is None:
             self._dot = parseval_dot(n)
-        x, its = pcg(
+        x, its = chebyshev(
             apply,
             rhs_hat,
             np.fft.rfft(guess),
             lambda r: r / symbol,
+            bounds,
             rtol=self.rtol,
             dot=self._dot,
         )

@@ -38,7 +38,11 @@ __all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver
 
 
 def _spectral(scene, n: int, k_cut: float):
-    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-3 * scene.numerics.rtol, 1e-13))
+    # The stress solve's energy-norm error at 1e-5 of the step tolerance: on the
+    # Fig 3 run (n = 128) the solve then moves eps(10 T) by 3-5 % of the
+    # integration error at rtol 1e-4 ... 3e-6 (mostly through the accepted
+    # steps it shifts) and by 1e-4 of it at rtol 1e-8 (tests/simulate/test_elliptic.py).
+    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-5 * scene.numerics.rtol, 1e-15))
 
 
 def _fd(scene, n: int, k_cut: float):

@@ -1,0 +1,163 @@
+"""The elliptic solves of the right-hand side against dense linear algebra.
+
+The spectral grid's stress solve is a preconditioned Chebyshev iteration whose
+iteration count is fixed in advance from eigenvalue bounds
+(:func:`simulate.elliptic.chebyshev`).  Those bounds must be true bounds, or the
+iteration amplifies what lies outside them; so the tests check the bounds
+against the generalised eigenvalues of the dense operators, and the promised
+energy-norm accuracy against a dense solve, over random tubes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.linalg import eigh, solve
+
+from simulate.elliptic import chebyshev_iterations, solve_cyclic_spd, solve_tridiagonal
+from simulate.grids import SpectralGrid
+
+L = 0.0142  # m, the Fig 3 tube
+
+
+def _coefficients(seed: int, n: int, members: int, deformation: float):
+    """``c`` and ``m`` of tubes with a smooth random deformation of that size."""
+    rng = np.random.default_rng(seed)
+    z = np.arange(n) / n
+    eps = np.zeros((members, n))
+    for k in range(1, 6):
+        a, b = rng.normal(size=(2, members, 1))
+        eps += a * np.cos(2 * np.pi * k * z) + b * np.sin(2 * np.pi * k * z)
+    eps *= deformation / np.abs(eps).max(axis=-1, keepdims=True)
+    c = 2 * (1 + eps) / 1e3  # 2 (1 + eps) / eta
+    m = 1e-4**2 / (8 * 1e-3) * (1 + eps) ** 4  # a^2 (1 + eps)^4 / 8 mu
+    return c, m, rng
+
+
+def _dense(grid: SpectralGrid, c: np.ndarray, m: np.ndarray, Ls: np.ndarray):
+    """The collocation operator c s - d/dz(m ds/dz) and the preconditioner
+    (mean coefficients) of one member as dense matrices, column by column."""
+    n = grid.n
+    eye = np.eye(n)
+
+    def op(cc, mm):
+        return cc * eye - grid.grad(mm * grid.grad(eye, Ls), Ls)
+
+    # row i of op(eye) is the operator applied to the unit vector e_i: column i
+    return op(c[None, :], m[None, :]).T, op(c.mean(), m.mean()).T
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.sampled_from([16, 32, 64]),
+    deformation=st.floats(0.0, 0.4),
+    length=st.floats(0.05, 20.0),
+)
+def test_the_bounds_hold_the_generalised_eigenvalues(seed, n, deformation, length):
+    """Every eigenvalue of M^-1 A lies in [min, max] of c/mean(c) and m/mean(m),
+    the Nyquist mode included (without a derivative in both)."""
+    grid = SpectralGrid(n)
+    Ls = np.array([[length * L]])
+    c, m, _ = _coefficients(seed, n, 1, deformation)
+    A, M = _dense(grid, c[0], m[0], Ls)
+    lam = eigh(A, M, eigvals_only=True)
+    ratios = np.concatenate([c[0] / c[0].mean(), m[0] / m[0].mean()])
+    slack = 1e-14 * np.linalg.cond(M)  # round-off of the dense eigensolver
+    assert lam.min() >= ratios.min() * (1 - slack)
+    assert lam.max() <= ratios.max() * (1 + slack)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.sampled_from([16, 32, 64]),
+    deformation=st.floats(0.01, 0.4),
+    rtol=st.sampled_from([1e-3, 1e-6, 1e-10]),
+    members=st.integers(1, 4),
+)
+def test_the_solve_meets_its_energy_norm_tolerance(seed, n, deformation, rtol, members):
+    """|s - s_exact|_A <= rtol |s_exact|_A for every member of a batch, from a
+    poor first guess (the right-hand side itself)."""
+    grid = SpectralGrid(n, rtol=rtol)
+    Ls = np.full((members, 1), L)
+    c, m, rng = _coefficients(seed, n, members, deformation)
+    f = c * (1 + rng.normal(0, 0.1, (members, n)))
+    s = grid.solve_stress(c, m, f, Ls, guess=f)
+    for j in range(members):
+        A, _ = _dense(grid, c[j], m[j], Ls[j : j + 1])
+        exact = solve(A, f[j], assume_a="pos")
+        e = s[j] - exact
+        assert np.sqrt(e @ A @ e) <= rtol * np.sqrt(exact @ A @ exact)
+
+
+def test_uniform_coefficients_take_one_iteration_and_are_exact():
+    grid = SpectralGrid(32, rtol=1e-12)
+    c, m = np.full((1, 32), 2e-3), np.full((1, 32), 1.25e-6)
+    f = np.cos(2 * np.pi * np.arange(32) / 32)[None] + 3.0
+    s = grid.solve_stress(c, m, f, np.array([[L]]), guess=np.zeros_like(f))
+    assert grid.iterations == 1
+    k = 2 * np.pi / L
+    np.testing.assert_allclose(s[0], 3.0 / 2e-3 + (f[0] - 3.0) / (2e-3 + 1.25e-6 * k * k), rtol=1e-12)
+
+
+def test_the_iteration_count_follows_the_bound():
+    assert chebyshev_iterations(1.6, 1e-3, 1e-3) > 0  # the bound carries sqrt(kappa)
+    assert chebyshev_iterations(1.6, 1e-12, 1e-6) == 0
+    # halving the tolerance's exponent roughly halves the count
+    k6, k12 = chebyshev_iterations(1.6, 1.0, 1e-6), chebyshev_iterations(1.6, 1.0, 1e-12)
+    assert 1.8 < k12 / k6 < 2.1
+    assert chebyshev_iterations(1.0, 1.0, 1e-12) == 1
+
+
+@pytest.mark.parametrize("members", [1, 3])
+def test_tridiagonal_solves_against_dense(members):
+    rng = np.random.default_rng(1)
+    n = 12
+    lo, up = rng.normal(size=(2, members, n))
+    diag = 4 + rng.random((members, n))
+    rhs = rng.normal(size=(members, n))
+    x = solve_tridiagonal(lo, diag, up, rhs)
+    for j in range(members):
+        T = np.diag(diag[j]) + np.diag(lo[j, 1:], -1) + np.diag(up[j, :-1], 1)
+        np.testing.assert_allclose(T @ x[j], rhs[j], atol=1e-12)
+
+    # symmetric positive definite cyclic: off[:, i] couples i and i+1 (mod n)
+    off = -rng.random((members, n))
+    spd = 2.5 + rng.random((members, n))
+    x = solve_cyclic_spd(spd, off, rhs)
+    for j in range(members):
+        T = np.diag(spd[j])
+        for i in range(n):
+            T[i, (i + 1) % n] = T[(i + 1) % n, i] = off[j, i]
+        np.testing.assert_allclose(T @ x[j], rhs[j], atol=1e-12)
+
+
+def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch):
+    """The run's stress-solve tolerance (1e-5 of the step tolerance) moves
+    eps(10 T) by a small fraction of the time integration's own error (measured
+    3-5 % at n = 128; the bound leaves a factor 3)."""
+    import simulate.run as R
+    from simulate.scene import load_scene
+
+    def eps_end(rtol):
+        scene = load_scene(
+            "fig3",
+            ["run.periods=10", "numerics.n=64", "initial.noise_modes=16", f"numerics.rtol={rtol}", f"numerics.atol={rtol * 1e-3}"],
+        )
+        return R.run(scene).eps[-1]
+
+    loose, reference = eps_end(1e-6), eps_end(1e-10)
+    default = R.SOLVERS["spectral"]
+
+    def exact_solves(scene, n, k_cut):
+        grid = default(scene, n, k_cut)
+        grid.rtol = 1e-15
+        return grid
+
+    monkeypatch.setitem(R.SOLVERS, "spectral", exact_solves)
+    tight_solve = eps_end(1e-6)
+    integration = np.linalg.norm(loose - reference)
+    assert np.linalg.norm(loose - tight_solve) < 0.15 * integration
