@@ -8,7 +8,7 @@ pattern over its last ten periods is classified, as a check that the runs are
 real.
 
 The numba baseline: the same finite-volume system as a compiled right-hand
-side (``bench_baselines.make_numba_rhs``) handed to ``solve_ivp`` (LSODA, the
+side (``baseline_rhs.make_numba_rhs``) handed to ``solve_ivp`` (LSODA, the
 same rtol and saves), the same seeds, one run at a time per process on
 ``--workers`` processes.  With ``--numba-sample K`` only K runs are made and the
 wall time is extrapolated to all runs (stated in the output).
@@ -86,7 +86,7 @@ def ours_chunk(args):
 
 def numba_runs(args):
     periods, rtol, seeds = args
-    from bench_baselines import make_numba_rhs
+    from baseline_rhs import make_numba_rhs
     from scipy.integrate import solve_ivp
 
     from simulate.initial import initial_state
