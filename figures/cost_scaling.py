@@ -143,7 +143,7 @@ def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -
         "rejected_per_period": work["rejected"] / P,
         "nfev_per_period": work["nfev"] / P,
         "wall_per_rhs_s": wall / work["nfev"],
-        "cg_iterations_per_rhs": work.get("cg_iterations", 0) / work["nfev"],
+        "cg_iterations_per_rhs": work.get("solve_iterations", 0) / work["nfev"],
     }
 
 
@@ -366,7 +366,7 @@ def report(data: dict) -> str:
             f"wall/period {fmt(f['wall_per_period'])}  wall/RHS {fmt(f['wall_per_rhs'])}  "
             f"RHS/period {fmt(f['nfev_per_period'])}  over {f['range']}"
         )
-    lines.append("wall per RHS call [ms] (CG iterations per call) at rtol 1e-6:")
+    lines.append("wall per RHS call [ms] (spectral solve iterations per call) at rtol 1e-6:")
     for sweep in ("n", "length"):
         for m, reg in STYLE:
             rs = _series(data, sweep, m, reg, RTOLS[1])

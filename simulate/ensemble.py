@@ -16,8 +16,8 @@ default: the seeds spread evenly over the workers, at most 32 per batch), which
 costs less per run than running them alone; each member keeps its own step size
 and error control, so a run is the same to within its tolerance whatever batch
 it was in (bitwise the same for the finite-volume solver, where the elliptic
-solve is per member; the spectral solver's conjugate gradients stop when the
-whole batch has converged).  ``--members 1`` runs each alone.
+solve is per member; the spectral solver runs the iteration count of the
+batch's worst member).  ``--members 1`` runs each alone.
 
 ``DIR`` receives, as each batch finishes:
 

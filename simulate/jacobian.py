@@ -7,8 +7,8 @@ matrices: :math:`D` the spectral derivative (``grid.grad``/``grid.div``, the
 Nyquist mode without derivative), :math:`\Pi` the grid's projection
 (``grid.mask(L)``: the 2/3 rule and the cut-off), and a direct Cholesky solve of
 the elliptic operator :math:`\mathcal L=\operatorname{diag}(c)-D\operatorname{diag}(m)D`
-in place of the solver's conjugate gradients (so the tendency is the solver's
-to its CG tolerance and exact for the discrete equations).  With
+in place of the solver's iterative solve (so the tendency is the solver's
+to its solve tolerance and exact for the discrete equations).  With
 :math:`\epsilon=\sqrt A-1`, :math:`\tilde c=g/A`:
 
 .. math::

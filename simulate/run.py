@@ -258,10 +258,11 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
         y = np.stack([res.y[row, saved - 1] for row, saved in survivors])
     if bar is not None:
         bar.close()
-    cg = int(getattr(grid, "iterations", 0))
+    # iterations of the spectral stress solve, summed over the batch's calls
+    solve_iterations = int(getattr(grid, "iterations", 0))
     results = []
     for i, sc in enumerate(scenes):
-        work[i]["cg_iterations"] = cg
+        work[i]["solve_iterations"] = solve_iterations
         chose = h_count[i] > 0
         work[i] |= {
             "dt_min_s": float(h_min[i]) if chose else None,

@@ -108,11 +108,7 @@ def make_numpy_rhs(p, n: int, L: float, boundary: str = "periodic"):
         counter["nfev"] += 1
         A, g = y[:size], y[size:]
         eps = np.sqrt(A) - 1
-        P = (
-            k["E"] * eps
-            + k["kappa"] * eps**3
-            + k["sigma0"] * (g / A) * (1 - eps / k["eps_s"])
-        )
+        P = k["E"] * eps + k["kappa"] * eps**3 + k["sigma0"] * (g / A) * (1 - eps / k["eps_s"])
         m = k["m0"] * (1 + eps) ** 4
         c = 2 * (1 + eps) / k["eta"]
         mf = face(m)
@@ -203,7 +199,9 @@ def make_numba_rhs(p, n: int, L: float, boundary: str = "periodic"):
             zv[i] -= cp[i] * zv[i + 1]
         sigma = yv
         if periodic:
-            fac = (yv[0] + alpha / gamma * yv[size - 1]) / (1 + zv[0] + alpha / gamma * zv[size - 1])
+            fac = (yv[0] + alpha / gamma * yv[size - 1]) / (
+                1 + zv[0] + alpha / gamma * zv[size - 1]
+            )
             sigma = yv - fac * zv
         q = np.empty(faces)
         F = np.empty(faces)

@@ -180,7 +180,7 @@ def main(argv=None) -> None:
     for _ in range(reps):
         ours_rhs(np.zeros(1), y_init, np.array([[L]]))
     print(f"  ours fd RHS: {1e6 * (time.perf_counter() - t0) / reps:.1f} us/call")
-    # the spectral RHS on the states of a run (a repeated state would give CG a perfect guess)
+    # the spectral RHS on the states of a run (a repeated state would be a perfect guess)
     from simulate.run import run
 
     sp_scene = scene_for("spectral", 10, 1e-6)
@@ -193,7 +193,7 @@ def main(argv=None) -> None:
         sp_rhs(np.zeros(1), s[None], np.array([[L]]))
     print(
         f"  ours spectral RHS: {1e6 * (time.perf_counter() - t0) / len(states):.1f} us/call "
-        f"({sp_rhs.grid.iterations / len(states):.1f} CG iterations; states 1/10 period apart, "
+        f"({sp_rhs.grid.iterations / len(states):.1f} solve iterations; states 1/10 period apart, "
         f"so a worse warm start than in a run)"
     )
     print()

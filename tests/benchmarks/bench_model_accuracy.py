@@ -37,7 +37,8 @@ atol = 1e-3 rtol everywhere.
 
 Command::
 
-    python tests/benchmarks/bench_model_accuracy.py [--scene fig3|fig2_closed] [--repeat 3] [--quick]
+    python tests/benchmarks/bench_model_accuracy.py [--scene fig3|fig2_closed]
+        [--repeat 3] [--quick]
 
 Not collected by pytest (the name does not start with ``test_``).
 """
@@ -216,8 +217,8 @@ def main(argv=None) -> None:
     ref = run(scene(args.scene, method, n_ref, rtol_ref)).eps[-1]
     check = run(scene(args.scene, method, cfg["check"], rtol_ref)).eps[-1]
     print(
-        f"reference: ours {method} n = {n_ref}, rtol {rtol_ref:g} ({time.perf_counter() - t0:.1f} s "
-        f"with its check); n = {cfg['check']} vs {n_ref}: "
+        f"reference: ours {method} n = {n_ref}, rtol {rtol_ref:g} "
+        f"({time.perf_counter() - t0:.1f} s with its check); n = {cfg['check']} vs {n_ref}: "
         f"{np.linalg.norm(check - resample(ref, check.size, boundary)) / np.linalg.norm(check):.2e}"
     )
 
@@ -228,7 +229,7 @@ def main(argv=None) -> None:
         return float(np.linalg.norm(eps - exact) / np.linalg.norm(exact))
 
     one = Methods(args.scene, boundary)
-    print(f"\nsweep: relative L2 error of eps(10 T) against the model (wall s, RHS calls)")
+    print("\nsweep: relative L2 error of eps(10 T) against the model (wall s, RHS calls)")
     best = {}
     for name, ns in grids.items():
         for n in ns:
@@ -264,7 +265,9 @@ def main(argv=None) -> None:
             walls[name].append(w)
     med = {name: statistics.median(w) for name, w in walls.items()}
     for name, (n, rtol, _) in best.items():
-        print(f"  {name:16s} n = {n:4d} rtol {rtol:8.3g}  {med[name]:7.3f} s  {calls[name]:6d} calls")
+        print(
+            f"  {name:16s} n = {n:4d} rtol {rtol:8.3g}  {med[name]:7.3f} s  {calls[name]:6d} calls"
+        )
     for name in grids:
         if name not in best:
             print(f"  {name:16s} never reaches {TARGET:g} on the grids tried")

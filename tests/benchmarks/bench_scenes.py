@@ -10,7 +10,7 @@ Cases (60 linear periods each, the shipped scenes' settings otherwise):
 Each case runs once untimed (one period: imports, FFT plans, caches), then
 ``--repeat`` times; the table gives the median, min and max wall time of
 :func:`simulate.run.run` and the work counts (accepted steps, rejected steps,
-right-hand-side evaluations, conjugate-gradient iterations), which are the same
+right-hand-side evaluations, iterations of the spectral stress solve), which are the same
 every repeat (the runs are deterministic), with the machine and the date.
 
 Command::
@@ -79,17 +79,17 @@ def table(rows: list[dict], info: dict) -> str:
         f"load average at start {info['loadavg']}",
         "",
         "| case | ends | method | n | periods | median [s] | min [s] | max [s] | repeats "
-        "| steps | rejected | nfev | CG iterations | CG its / nfev |",
+        "| steps | rejected | nfev | solve iterations | per nfev |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         w = r["work"]
-        per = w["cg_iterations"] / w["nfev"] if w["nfev"] else 0.0
+        per = w["solve_iterations"] / w["nfev"] if w["nfev"] else 0.0
         lines.append(
             f"| {r['case']} | {r['boundary']} | {r['method']} | {r['n']} | {r['periods']:.0f} | "
             f"{r['median_s']:.2f} | {r['min_s']:.2f} | {r['max_s']:.2f} | {r['repeat']} | "
             f"{w['steps']} | "
-            f"{w['rejected']} | {w['nfev']} | {w['cg_iterations']} | {per:.1f} |"
+            f"{w['rejected']} | {w['nfev']} | {w['solve_iterations']} | {per:.1f} |"
             + ("" if r["work_identical_over_repeats"] else " (work varied!)")
         )
     return "\n".join(lines)

@@ -100,7 +100,9 @@ def test_uniform_coefficients_take_one_iteration_and_are_exact():
     s = grid.solve_stress(c, m, f, np.array([[L]]), guess=np.zeros_like(f))
     assert grid.iterations == 1
     k = 2 * np.pi / L
-    np.testing.assert_allclose(s[0], 3.0 / 2e-3 + (f[0] - 3.0) / (2e-3 + 1.25e-6 * k * k), rtol=1e-12)
+    np.testing.assert_allclose(
+        s[0], 3.0 / 2e-3 + (f[0] - 3.0) / (2e-3 + 1.25e-6 * k * k), rtol=1e-12
+    )
 
 
 def test_the_iteration_count_follows_the_bound():
@@ -145,7 +147,13 @@ def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch)
     def eps_end(rtol):
         scene = load_scene(
             "fig3",
-            ["run.periods=10", "numerics.n=64", "initial.noise_modes=16", f"numerics.rtol={rtol}", f"numerics.atol={rtol * 1e-3}"],
+            [
+                "run.periods=10",
+                "numerics.n=64",
+                "initial.noise_modes=16",
+                f"numerics.rtol={rtol}",
+                f"numerics.atol={rtol * 1e-3}",
+            ],
         )
         return R.run(scene).eps[-1]
 
