@@ -41,8 +41,6 @@ Runtime
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import statistics
 import sys
@@ -55,6 +53,10 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
+
 RTOLS = (1e-4, 1e-6)
 #: steps(rtol 1e-6) / steps(rtol 1e-4) below this: the step is set by stability
 STABILITY_RATIO = 1.3
@@ -391,28 +393,20 @@ def report(data: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Measure (unless ``--plot-only``), write the JSON, draw, print the exponents."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "cost_scaling.png")
-    parser.add_argument("--quick", action="store_true", help="small n, 1 repeat")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the JSON")
+    parser = figure_parser(__doc__, HERE / "cost_scaling.png", quick="small n, 1 repeat")
     parser.add_argument("--repeat", type=int, default=None, help="runs per point (3)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.repeat is not None and args.repeat < 1:
         parser.error(f"--repeat must be >= 1, got {args.repeat}")
-    path = args.output.with_suffix(".json")
+    path = data_path(args.output)
     if args.plot_only:
-        if not path.is_file():
-            print(f"error: no data at {path}; run without --plot-only first", file=sys.stderr)
-            return 2
-        data = json.loads(path.read_text())
+        data = require_data(path)
     else:
         proto = protocol(args.quick)
         if args.repeat:
             proto["repeat"] = args.repeat
         data = simulate_all(proto, not args.quiet)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(data, indent=1) + "\n")
+        write_data(path, data)
     paths = plot(data, args.output)
     print(report(data))
     print(f"wrote {', '.join(map(str, paths))} and {path}")

@@ -39,7 +39,6 @@ Runtime
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -52,6 +51,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from figure_cli import data_path, figure_parser, read_data, write_data  # noqa: E402  (beside this script)
 
 #: Boundary -> (shipped scene, extra overrides).
 BOUNDARIES = {
@@ -211,15 +213,14 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the sweeps (unless ``--plot-only``), write the JSON, draw the figure."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "fig2_wave_size.png")
-    parser.add_argument(
-        "--runs", type=Path, default=None, help="run directory (runs/fig2, quick: runs/fig2_quick)"
+    parser = figure_parser(
+        __doc__,
+        HERE / "fig2_wave_size.png",
+        quick="2 lengths, 1 seed, 12 periods",
+        plot_only="redraw from the run indices",
+        runs="run directory (runs/fig2, quick: runs/fig2_quick)",
+        workers=True,
     )
-    parser.add_argument("--quick", action="store_true", help="2 lengths, 1 seed, 12 periods")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the run indices")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     proto = protocol(args.quick)
@@ -227,8 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = None
     if not args.plot_only:
         wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
-    data_path = args.output.with_suffix(".json")
-    previous = json.loads(data_path.read_text()) if data_path.is_file() else {}
+    path = data_path(args.output)
+    previous = read_data(path)
     from simulate.provenance import machine
 
     data = {
@@ -239,11 +240,11 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "boundaries": collect(runs),
     }
-    data_path.write_text(json.dumps(data, indent=1) + "\n")
+    write_data(path, data)
     paths = plot(data, args.output)
     for boundary, d in data["boundaries"].items():
         print(f"{boundary}: all {d['counts_all']}, L >= 1.5 lambda_lin {d['counts_L_ge_1.5']}")
-    print(f"wrote {', '.join(map(str, paths))} and {data_path}; simulations {wall} s")
+    print(f"wrote {', '.join(map(str, paths))} and {path}; simulations {wall} s")
     return 0
 
 

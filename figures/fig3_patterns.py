@@ -38,7 +38,6 @@ Runtime
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -52,6 +51,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from figure_cli import data_path, figure_parser, write_data  # noqa: E402  (beside this script)
 
 #: The paper's probabilities (main text: "almost 50 %" antisymmetric, 12 % single wave).
 PAPER = {"two-antisymmetric": 0.5, "one-wave": 0.12}
@@ -330,19 +332,18 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the ensemble (unless ``--plot-only`` or ``--data``), write the JSON, draw."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "fig3_patterns.png")
+    parser = figure_parser(
+        __doc__,
+        HERE / "fig3_patterns.png",
+        quick="4 seeds, 15 periods, 32 points",
+        plot_only="redraw from --runs DIR",
+        runs="run directory (runs/fig3_<periods>p)",
+        workers=True,
+    )
     parser.add_argument("--seeds", type=int, default=None, help="runs (300; quick: 4)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--periods", type=int, default=None, help="periods per run (200)")
-    parser.add_argument(
-        "--runs", type=Path, default=None, help="run directory (runs/fig3_<periods>p)"
-    )
     parser.add_argument("--data", type=Path, default=None, help="plot this ensemble directory")
-    parser.add_argument("--quick", action="store_true", help="4 seeds, 15 periods, 32 points")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from --runs DIR")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     seeds = args.seeds or (4 if args.quick else 300)
@@ -371,8 +372,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": wall,
         "machine": machine(),
     } | collect(runs)
-    data_path = args.output.with_suffix(".json")
-    data_path.write_text(json.dumps(data, indent=1) + "\n")
+    path = write_data(data_path(args.output), data)
     paths = plot(data, runs, args.output)
     for name, v in data["probabilities"].items():
         lo, hi = v["wilson95"]
@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     near = cl["mode2_runs_within_0.1_of_the_directionality_threshold"]
     print(f"classifier: {near} mode-2 runs within 0.1 of the directionality threshold")
     print(f"median |net flow| / oscillating flow by class: {ratios}")
-    print(f"wrote {', '.join(map(str, paths))} and {data_path}; simulations {wall} s")
+    print(f"wrote {', '.join(map(str, paths))} and {path}; simulations {wall} s")
     return 0
 
 

@@ -36,8 +36,6 @@ Command
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import sys
 import time
@@ -51,6 +49,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
+from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
 from growth_runs import (  # noqa: E402  (beside this script)
     BRANCH_END,
     L0,
@@ -241,21 +240,18 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run (unless ``--plot-only``), write the JSON, draw the figure."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "fig4_growth.png")
-    parser.add_argument("--runs", type=Path, default=None, help="run cache (runs/fig4[_quick])")
-    parser.add_argument("--quick", action="store_true", help="short runs, fast growth")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the JSON")
+    parser = figure_parser(
+        __doc__,
+        HERE / "fig4_growth.png",
+        quick="short runs, fast growth",
+        runs="run cache (runs/fig4[_quick])",
+        workers=True,
+    )
     parser.add_argument("--only", choices=("fig4", "rate"), help="run one part only")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    data_path = args.output.with_suffix(".json")
+    path = data_path(args.output)
     if args.plot_only:
-        if not data_path.is_file():
-            print(f"error: --plot-only needs {data_path}", file=sys.stderr)
-            return 2
-        data = json.loads(data_path.read_text())
+        data = require_data(path)
     else:
         proto = protocol(args.quick)
         runs = args.runs or ROOT / "runs" / ("fig4_quick" if args.quick else "fig4")
@@ -291,8 +287,7 @@ def main(argv: list[str] | None = None) -> int:
             "L_lim_vs_rate": rates,
         }
         data["delay_fit"] = delay_fit(rates)
-        data_path.parent.mkdir(parents=True, exist_ok=True)
-        data_path.write_text(json.dumps(data, indent=1) + "\n")
+        write_data(path, data)
     paths = plot(data, args.output)
     for r in data["runs"]:
         print(
@@ -305,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
             f"rate {r['growth_rate_lambda_per_period']:g}: split at {r['L_split_over_lambda_lin']}"
             f" into {r['n_waves_after']}"
         )
-    print(f"wrote {', '.join(map(str, paths))} and {data_path}")
+    print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0
 
 

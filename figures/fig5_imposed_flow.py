@@ -42,7 +42,6 @@ Runtime
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -55,6 +54,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from figure_cli import data_path, figure_parser, read_data, write_data  # noqa: E402  (beside this script)
 
 SCENE = "fig5_flow"
 
@@ -314,15 +316,14 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the grid (unless ``--plot-only``), write the JSON, draw the figure."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "fig5_imposed_flow.png")
-    parser.add_argument(
-        "--runs", type=Path, default=None, help="run directory (runs/fig5, quick: runs/fig5_quick)"
+    parser = figure_parser(
+        __doc__,
+        HERE / "fig5_imposed_flow.png",
+        quick="2 x 2 grid, 1 seed, 15 periods",
+        plot_only="redraw from the run index",
+        runs="run directory (runs/fig5, quick: runs/fig5_quick)",
+        workers=True,
     )
-    parser.add_argument("--quick", action="store_true", help="2 x 2 grid, 1 seed, 15 periods")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the run index")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     proto = protocol(args.quick)
@@ -330,8 +331,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = None
     if not args.plot_only:
         wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
-    data_path = args.output.with_suffix(".json")
-    previous = json.loads(data_path.read_text()) if data_path.is_file() else {}
+    path = data_path(args.output)
+    previous = read_data(path)
     from simulate.provenance import machine
 
     data = {
@@ -355,14 +356,14 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         **collect(runs, proto),
     }
-    data_path.write_text(json.dumps(data, indent=1) + "\n")
+    write_data(path, data)
     paths = plot(data, args.output)
     table = size_table(data)
     print("wave size / lambda_lin, rows J_net, columns J_osc", proto["J_osc"])
     for jn, row in zip(proto["J_net"], table, strict=True):
         print(f"  J_net={jn:.2g}: " + " ".join(f"{v:5.2f}" for v in row))
     print(f"failed: {len(data['failed'])}")
-    print(f"wrote {', '.join(map(str, paths))} and {data_path}; simulations {wall} s")
+    print(f"wrote {', '.join(map(str, paths))} and {path}; simulations {wall} s")
     return 0
 
 

@@ -20,7 +20,6 @@ Command
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -36,6 +35,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 import growth_runs as fig4  # noqa: E402  (the run machinery of Fig 4, beside this script)
+from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
 
 #: Growth rate of the L_lim runs [λ_lin per linear period, of each μ].
 RATE = 0.008
@@ -236,20 +236,17 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run (unless ``--plot-only``), write the JSON, draw the figure."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "figS3_viscosity.png")
-    parser.add_argument("--runs", type=Path, default=None, help="run cache (runs/fig4)")
-    parser.add_argument("--quick", action="store_true", help="two viscosities, fast growth")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the JSON")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser = figure_parser(
+        __doc__,
+        HERE / "figS3_viscosity.png",
+        quick="two viscosities, fast growth",
+        runs="run cache (runs/fig4)",
+        workers=True,
+    )
     args = parser.parse_args(argv)
-    data_path = args.output.with_suffix(".json")
+    path = data_path(args.output)
     if args.plot_only:
-        if not data_path.is_file():
-            print(f"error: --plot-only needs {data_path}", file=sys.stderr)
-            return 2
-        data = json.loads(data_path.read_text())
+        data = require_data(path)
     else:
         proto = protocol(args.quick)
         runs = args.runs or ROOT / "runs" / ("figS3_quick" if args.quick else "fig4")
@@ -288,8 +285,7 @@ def main(argv: list[str] | None = None) -> int:
                 "run_wall_s_sum": round(sum(r.get("wall_s") or 0 for r in recs), 1),
                 "machine": machine(), "theory": theory, "continuation": cont, "growth": growth,
                 "fits": fits}  # fmt: skip
-        data_path.parent.mkdir(parents=True, exist_ok=True)
-        data_path.write_text(json.dumps(data, indent=1) + "\n")
+        write_data(path, data)
     paths = plot(data, args.output)
     for g in data["growth"]:
         print(
@@ -301,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"{k}: exponent {f['exponent']:.3f} +- {f['exponent_se']:.3f} ({f['points']} pts)"
             )
-    print(f"wrote {', '.join(map(str, paths))} and {data_path}")
+    print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0
 
 

@@ -50,7 +50,6 @@ Runtime
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -61,6 +60,7 @@ from simulate.provenance import machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
+from figure_cli import require_data, write_data  # noqa: E402  (beside this script)
 from regularisation_report import fmt, plot, report  # noqa: E402  (beside this script)
 
 
@@ -267,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     kymo_path = args.out / f"{stem}_kymographs.npz"
     png_path = args.out / f"{stem}.png"
     if args.plot_only:
-        records = json.loads(json_path.read_text())["runs"]
+        records = require_data(json_path)["runs"]
         kymo = load_kymographs(kymo_path)
     else:
         start = time.perf_counter()
@@ -278,23 +278,13 @@ def main(argv: list[str] | None = None) -> int:
             "workers": args.workers,
             "command": "python figures/regularisation.py" + (" --quick" if args.quick else ""),
         }
-        json_path.write_text(
-            json.dumps({"meta": meta, "runs": records}, indent=1, default=_json_default)
-        )
+        write_data(json_path, {"meta": meta, "runs": records})
         save_kymographs(kymo, kymo_path)
         print(f"wrote {json_path} and {kymo_path} ({meta['wall_s']:.0f} s)")
     plot(records, kymo, png_path)
     print(report(records))
     print(f"wrote {png_path}")
     return 0
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))
 
 
 if __name__ == "__main__":

@@ -46,7 +46,9 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense LAPACK: threads only contend
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
 
+from figure_cli import require_data, write_data  # noqa: E402  (beside this script)
 
 MU = (0.5e-3, 0.75e-3, 1e-3, 1.5e-3, 2.25e-3, 3e-3, 4.5e-3)  # Pa s; the paper's is 1.5e-3
 
@@ -269,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     data_path = args.output.with_suffix(".json")
     if args.replot:
-        data = json.loads(data_path.read_text())
+        data = require_data(data_path, flag="--replot")
     elif args.quick:
         data = compute("0.5:3", 32, data_path, "--waves", "1,2")
     else:
@@ -279,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
         data["waves"] += long_tube["waves"]
         data["wall_s"]["waves_24_at_32_points_per_lambda_lin"] = long_tube["wall_s"]["waves_24"]
         data["mu_dependence"] = compute_mu(data_path.with_name("mu.json"))
-        data_path.write_text(json.dumps(data, indent=2) + "\n")
+        write_data(data_path, data, indent=2)
     paths = plot(data, args.output, read_fig4())
     print(f"wrote {', '.join(map(str, paths))} and {data_path}; wall {data['wall_s']}")
     return 0

@@ -56,9 +56,7 @@ Runtime
 
 from __future__ import annotations
 
-import argparse
 import json
-import math
 import os
 import statistics
 import sys
@@ -71,7 +69,15 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
 
+from figure_cli import (  # noqa: E402  (beside this script)
+    data_path,
+    figure_parser,
+    read_data,
+    require_data,
+    write_data,
+)
 from work_precision_report import plot, table  # noqa: E402  (beside this script)
 
 #: solver -> (scene, overrides)
@@ -427,45 +433,28 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
 
 def main(argv: list[str] | None = None) -> int:
     """Measure (unless ``--plot-only``), write the JSON, draw the figure, print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("-o", "--output", type=Path, default=HERE / "work_precision.png")
-    parser.add_argument("--quick", action="store_true", help="small grids, few settings")
-    parser.add_argument("--plot-only", action="store_true", help="redraw from the JSON")
+    parser = figure_parser(__doc__, HERE / "work_precision.png", quick="small grids, few settings")
     parser.add_argument("--repeat", type=int, default=None, help="runs per setting (3)")
     parser.add_argument("--only", default="abc", help="studies to run: any of a, b, c")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     only = set(args.only.replace(",", ""))
     if not only <= set("abc"):
         parser.error(f"--only takes letters of a, b, c, got {args.only!r}")
     if args.repeat is not None and args.repeat < 1:
         parser.error(f"--repeat must be >= 1, got {args.repeat}")
-    path = args.output.with_suffix(".json")
+    path = data_path(args.output)
     if args.plot_only:
-        if not path.is_file():
-            print(f"error: no data at {path}; run without --plot-only first", file=sys.stderr)
-            return 2
-        data = json.loads(path.read_text())
+        data = require_data(path)
     else:
         proto = protocol(args.quick)
         if args.repeat:
             proto["repeat"] = args.repeat
-        previous = json.loads(path.read_text()) if path.is_file() else None
-        data = simulate_all(proto, only, not args.quiet, previous)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
+        data = simulate_all(proto, only, not args.quiet, read_data(path) or None)
+        write_data(path, data)
     paths = plot(data, args.output)
     print(table(data))
     print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0
-
-
-def _jsonable(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    raise TypeError(f"not JSON: {type(x)}")
 
 
 if __name__ == "__main__":
