@@ -104,3 +104,23 @@ def test_fig2_references():
     assert fig2.grid_points(0.5, 64) == 32
     assert fig2.grid_points(4.0, 64) == 256
     assert fig2.grid_points(0.1, 64) == 16
+
+
+@pytest.mark.parametrize(
+    "name, args",
+    [
+        ("cost_scaling", ["--plot-only", "-o", "{tmp}/x.png"]),
+        ("work_precision", ["--plot-only", "-o", "{tmp}/x.png"]),
+        ("fig4_growth", ["--plot-only", "-o", "{tmp}/x.png"]),
+        ("figS3_viscosity", ["--plot-only", "-o", "{tmp}/x.png"]),
+        ("travelling_waves", ["--replot", "-o", "{tmp}/x.png"]),
+        ("regularisation", ["--plot-only", "--out", "{tmp}"]),
+    ],
+)
+def test_redraw_without_data_is_a_one_line_error(name, args, tmp_path):
+    argv = [sys.executable, str(FIGURES / f"{name}.py")]
+    argv += [a.format(tmp=tmp_path / "none") for a in args]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: no data at "), done.stderr
