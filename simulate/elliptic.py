@@ -38,7 +38,6 @@ tube deforms.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -168,7 +167,7 @@ def parseval_dot(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     return dot
 
 
-def chebyshev_iterations(kappa: float, residual_ratio: float, rtol: float) -> int:
+def chebyshev_iterations(kappa, residual_ratio, rtol: float):
     r"""How many Chebyshev iterations guarantee ``|e|_A <= rtol |x|_A``.
 
     With the eigenvalues of :math:`M^{-1}A` in :math:`[\lambda_-,\lambda_+]`,
@@ -177,15 +176,18 @@ def chebyshev_iterations(kappa: float, residual_ratio: float, rtol: float) -> in
     :math:`|e_0|_A\le|r_0|_{M^{-1}}/\sqrt{\lambda_-}`,
     :math:`|x|_A\ge|b|_{M^{-1}}/\sqrt{\lambda_+}`.  So ``k`` is the least integer
     with :math:`2\rho^k\sqrt\kappa\,|r_0|_{M^{-1}}/|b|_{M^{-1}}\le` ``rtol``
-    (``residual_ratio`` is :math:`|r_0|_{M^{-1}}/|b|_{M^{-1}}`).
+    (``residual_ratio`` is :math:`|r_0|_{M^{-1}}/|b|_{M^{-1}}`); 1 if
+    :math:`\kappa=1` (the preconditioner is the operator), 0 if the start is
+    already good enough.  Elementwise for arrays of ``kappa`` and
+    ``residual_ratio``.
     """
-    bound = math.sqrt(kappa) * residual_ratio
-    if bound <= rtol:
-        return 0
-    rho = (math.sqrt(kappa) - 1) / (math.sqrt(kappa) + 1)
-    if rho <= 0.0:
-        return 1  # the preconditioner is the operator: one step is exact
-    return max(1, math.ceil(math.log(2 * bound / rtol) / -math.log(rho)))
+    root = np.sqrt(np.asarray(kappa, dtype=float))
+    bound = root * np.asarray(residual_ratio, dtype=float)
+    rho = (root - 1) / (root + 1)
+    with np.errstate(divide="ignore"):
+        steps = np.log(np.maximum(2 * bound / rtol, 1.0)) / -np.log(np.where(rho > 0, rho, 0.5))
+    k = np.where(rho > 0, np.maximum(1, np.ceil(steps)), 1)
+    return np.where(bound <= rtol, 0, k).astype(int)
 
 
 def chebyshev(
@@ -197,6 +199,7 @@ def chebyshev(
     *,
     rtol: float,
     dot: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    maxiter: int = 500,
 ):
     r"""Batched preconditioned Chebyshev iteration for ``apply(x) = rhs``.
 
@@ -213,6 +216,11 @@ def chebyshev(
         The relative error reached in the energy norm of each member,
         :math:`|x-x_*|_A\le` ``rtol`` :math:`|x_*|_A`, guaranteed a priori
         (:func:`chebyshev_iterations`).
+    maxiter
+        A member that would need more iterations (its coefficients vary by
+        far more than a tube does: ``hi/lo`` of about 1000 at rtol 1e-11, a
+        radius of about a fifth of its neighbours') gets NaN, which the
+        stepper treats as a failed stage, and does not hold up the others.
 
     Returns
     -------
@@ -224,7 +232,7 @@ def chebyshev(
     follow from the bounds), so each iteration costs one ``apply``, one
     ``precondition`` and two vector updates; and the count is fixed before the
     loop from the bounds and the first residual, so it needs no convergence
-    test.  The one count serves the whole batch (the worst member's).
+    test.  The one count serves the whole batch (its worst member's).
     """
     lo, hi = (np.asarray(b, dtype=float).reshape(-1, 1) for b in bounds)
     x = x0.copy()
@@ -232,7 +240,9 @@ def chebyshev(
     z = precondition(r)
     bb = dot(rhs, precondition(rhs))
     ratio = np.sqrt(dot(r, z) / np.where(bb > 0, bb, 1.0))
-    k = chebyshev_iterations(float((hi / lo).max()), float(ratio.max()), rtol)
+    counts = chebyshev_iterations((hi / lo)[:, 0], ratio, rtol)
+    hopeless = counts > maxiter
+    k = int(counts[~hopeless].max(initial=0))
     theta = 0.5 * (hi + lo)
     # a member with lo == hi is solved exactly by the first step; a floor on
     # the half-width keeps the later (zero) steps free of 0 / 0
@@ -249,4 +259,5 @@ def chebyshev(
         d *= rho_next * rho
         d += (2.0 * rho_next / delta) * precondition(r)
         rho = rho_next
+    x[hopeless] = np.nan
     return x, k

@@ -169,3 +169,22 @@ def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch)
     tight_solve = eps_end(1e-6)
     integration = np.linalg.norm(loose - reference)
     assert np.linalg.norm(loose - tight_solve) < 0.15 * integration
+
+
+def test_a_member_far_outside_a_tube_gets_nan_and_does_not_hold_up_the_batch():
+    """Coefficients varying by 1e8 (a radius of 1 % of its neighbours') would need
+    thousands of iterations: that member gets NaN (a failed stage for the
+    stepper), the other is solved to its tolerance with the usual count."""
+    n = 32
+    grid = SpectralGrid(n, rtol=1e-10)
+    c, m, rng = _coefficients(3, n, 2, 0.1)
+    m[1, 5] *= 1e-8
+    f = c * (1 + rng.normal(0, 0.1, (2, n)))
+    Ls = np.full((2, 1), L)
+    s = grid.solve_stress(c, m, f, Ls, guess=f)
+    assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
+    assert grid.iterations < 60
+    A, _ = _dense(grid, c[0], m[0], Ls[:1])
+    exact = solve(A, f[0], assume_a="pos")
+    e = s[0] - exact
+    assert np.sqrt(e @ A @ e) <= 1e-10 * np.sqrt(exact @ A @ exact)
