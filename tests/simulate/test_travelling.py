@@ -54,7 +54,7 @@ def test_dense_tendency_is_the_solvers_right_hand_side():
     Y = smooth_state(disc)
     F = tendency(disc, Y)
     F_solver = rhs(np.zeros(1), Y[None], np.array([[LAM]]))[0]
-    # the solver's CG applies the elliptic operator on the grid, whose round-off
+    # the solver's iterative solve applies the elliptic operator on the grid, whose round-off
     # (entries ~1e3 times a mean stress of 30 Pa) leaves a ~1e-10 floor
     assert np.abs(F - F_solver).max() < 1e-9 * np.abs(F).max()
 
