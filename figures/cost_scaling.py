@@ -145,7 +145,7 @@ def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -
         "rejected_per_period": work["rejected"] / P,
         "nfev_per_period": work["nfev"] / P,
         "wall_per_rhs_s": wall / work["nfev"],
-        "cg_iterations_per_rhs": work.get("solve_iterations", 0) / work["nfev"],
+        "solve_iterations_per_rhs": work.get("solve_iterations", 0) / work["nfev"],
     }
 
 
@@ -374,7 +374,7 @@ def report(data: dict) -> str:
             rs = _series(data, sweep, m, reg, RTOLS[1])
             if rs:
                 cells = [
-                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} ({r['cg_iterations_per_rhs']:.1f})"
+                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} ({r['solve_iterations_per_rhs']:.1f})"
                     for r in rs
                 ]
                 lines.append(f"  {sweep:6s} {m:8s} {reg:7s} " + ", ".join(cells))

@@ -39,7 +39,6 @@ Runtime
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -53,7 +52,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, read_data, write_data  # noqa: E402  (beside this script)
+from figure_cli import data_path, figure_parser, read_data, require_data, write_data  # noqa: E402  (beside this script)
 
 #: Boundary -> (shipped scene, extra overrides).
 BOUNDARIES = {
@@ -124,7 +123,7 @@ def collect(runs: Path) -> dict:
     """Per boundary: the runs of its index and the counts of :func:`classify`."""
     out = {}
     for boundary in BOUNDARIES:
-        index = json.loads((runs / boundary / "index.json").read_text())
+        index = require_data(runs / boundary / "index.json")
         points, failed = [], []
         for e in index["runs"]:
             s = e.get("summary") or {}

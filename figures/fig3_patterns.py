@@ -38,7 +38,6 @@ Runtime
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
@@ -53,7 +52,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, write_data  # noqa: E402  (beside this script)
+from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402  (beside this script)
 
 #: The paper's probabilities (main text: "almost 50 %" antisymmetric, 12 % single wave).
 PAPER = {"two-antisymmetric": 0.5, "one-wave": 0.12}
@@ -114,7 +113,7 @@ def collect(runs: Path) -> dict:
     from simulate.analysis import PATTERNS, pattern_features
     from simulate.scene import scene_from_dict
 
-    index = json.loads((runs / "index.json").read_text())
+    index = require_data(runs / "index.json")
     scene = scene_from_dict(index["scene"], index["source"])
     period, area = scene.period_s, math.pi * scene.parameters.a**2
     out_runs, failed = [], []

@@ -42,7 +42,6 @@ Runtime
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -56,7 +55,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, read_data, write_data  # noqa: E402  (beside this script)
+from figure_cli import data_path, figure_parser, read_data, require_data, write_data  # noqa: E402  (beside this script)
 
 SCENE = "fig5_flow"
 
@@ -145,7 +144,7 @@ def collect(runs: Path, proto: dict) -> dict:
     """Every run of the index (with its settling), the map of mean wave sizes and failures."""
     from simulate.scene import scene_from_dict
 
-    index = json.loads((runs / "index.json").read_text())
+    index = require_data(runs / "index.json")
     scene = scene_from_dict(index["scene"], index["source"])
     period, lam = scene.period_s, scene.lambda_lin_m
     points, failed = [], []

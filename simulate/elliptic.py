@@ -90,8 +90,11 @@ def solve_tridiagonal(lower, diag, upper, rhs):
 
 
 def solve_cyclic_spd(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """One-shot :class:`CyclicSPD` solve: factorisation and both right-hand sides
-    (``rhs`` and the Sherman--Morrison vector) in one LAPACK ``ptsv`` call.
+    """Symmetric positive definite cyclic tridiagonal systems, ``(M, n)``: ``diag``, and
+    ``off[:, i]`` the entry ``(i, i+1)`` and ``(i+1, i)`` (``off[:, -1]`` the corners).
+    The corners are split off symmetrically (Sherman--Morrison); the factorisation
+    and both right-hand sides (``rhs`` and the Sherman--Morrison vector) go to one
+    LAPACK ``ptsv`` call.
     (Written for few numpy calls: at n = 128 and one member each costs about
     as much as the arithmetic.)"""
     M, n = diag.shape
@@ -129,7 +132,7 @@ def solve_cyclic_tridiagonal(lower, diag, upper, rhs):
     """Like :func:`solve_tridiagonal` with the corner entries of a periodic grid:
     ``lower[..., 0]`` multiplies ``x[..., -1]`` and ``upper[..., -1]`` multiplies ``x[..., 0]``.
     (General, non-symmetric: one stacked ``gtsv`` with two right-hand sides and
-    Sherman--Morrison.  The symmetric case is :class:`CyclicSPD`.)
+    Sherman--Morrison.  The symmetric case is :func:`solve_cyclic_spd`.)
     """
     lower, diag, upper, rhs = np.broadcast_arrays(lower, diag, upper, rhs)
     alpha = upper[..., -1]  # A[n-1, 0]
@@ -221,6 +224,8 @@ def chebyshev(
         far more than a tube does: ``hi/lo`` of about 1000 at rtol 1e-11, a
         radius of about a fifth of its neighbours') gets NaN, which the
         stepper treats as a failed stage, and does not hold up the others.
+        So does a member whose bounds or first residual are not finite and
+        positive (a non-physical state or a NaN right-hand side).
 
     Returns
     -------
@@ -233,6 +238,10 @@ def chebyshev(
     ``precondition`` and two vector updates; and the count is fixed before the
     loop from the bounds and the first residual, so it needs no convergence
     test.  The one count serves the whole batch (its worst member's).
+
+    The guarantee holds in exact arithmetic.  In floating point the energy-norm
+    error of the spectral stress solve stops falling near 1e-11 (measured at
+    n = 128 and 256), so tighter requests only add iterations.
     """
     lo, hi = (np.asarray(b, dtype=float).reshape(-1, 1) for b in bounds)
     x = x0.copy()
@@ -240,8 +249,11 @@ def chebyshev(
     z = precondition(r)
     bb = dot(rhs, precondition(rhs))
     ratio = np.sqrt(dot(r, z) / np.where(bb > 0, bb, 1.0))
-    counts = chebyshev_iterations((hi / lo)[:, 0], ratio, rtol)
-    hopeless = counts > maxiter
+    positive = lo[:, 0] > 0
+    kappa = hi[:, 0] / np.where(positive, lo[:, 0], 1.0)
+    sane = positive & np.isfinite(kappa) & np.isfinite(ratio)
+    counts = chebyshev_iterations(np.where(sane, kappa, 1.0), np.where(sane, ratio, 0.0), rtol)
+    hopeless = ~sane | (counts > maxiter)
     k = int(counts[~hopeless].max(initial=0))
     theta = 0.5 * (hi + lo)
     # a member with lo == hi is solved exactly by the first step; a floor on

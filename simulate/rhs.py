@@ -63,7 +63,9 @@ class RightHandSide:
         q_left = self.inflow(t) if self.inflow is not None else None
         guess = self._guess if self._guess is not None and self._guess.shape == P.shape else P
         sigma, q = self.grid.stress_flux(T.viscous(eps), T.mobility(eps), P, L, guess, q_left)
-        self._guess = sigma
+        # a member whose solve failed (NaN) must not start the next solve from NaN
+        failed = ~np.isfinite(sigma).all(axis=-1)
+        self._guess = np.where(failed[:, None], P, sigma) if failed.any() else sigma
         return sigma, q, q_left
 
     def __call__(self, t, y, L):

@@ -39,10 +39,11 @@ __all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver
 
 def _spectral(scene, n: int, k_cut: float):
     # The stress solve's energy-norm error at 1e-5 of the step tolerance: on the
-    # Fig 3 run (n = 128) the solve then moves eps(10 T) by 3-5 % of the
-    # integration error at rtol 1e-4 ... 3e-6 (mostly through the accepted
-    # steps it shifts) and by 1e-4 of it at rtol 1e-8 (tests/simulate/test_elliptic.py).
-    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-5 * scene.numerics.rtol, 1e-15))
+    # Fig 3 run (n = 128) the solve then moves eps(10 T) by at most 5 % of the
+    # integration error at rtol 1e-4 ... 1e-6 (mostly through the accepted steps it
+    # shifts) and by 1e-4 of it at rtol 1e-8 (tests/simulate/test_elliptic.py).  The
+    # floor is near the solve's round-off (about 1e-11 in the energy norm).
+    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-5 * scene.numerics.rtol, 1e-13))
 
 
 def _fd(scene, n: int, k_cut: float):

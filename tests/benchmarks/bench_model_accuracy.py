@@ -106,7 +106,7 @@ SCENES = {
 }
 
 
-def scene(name: str, method: str, n: int, rtol: float, periods: int = 10):
+def scene(name: str, method: str, n: int, rtol: float, periods: int = 10, *extra: str):
     from simulate.scene import load_scene
 
     return load_scene(
@@ -117,6 +117,7 @@ def scene(name: str, method: str, n: int, rtol: float, periods: int = 10):
             f"run.periods={periods}",
             f"numerics.rtol={rtol!r}",
             f"numerics.atol={rtol * 1e-3!r}",
+            *extra,
         ],
     )
 
@@ -172,7 +173,14 @@ class Methods:
             p, L = sc.parameters, sc.tube.length_m
             grid, _ = build_solver(sc)
             y = initial_state(sc.initial, self.boundary, grid, L)[0]
-            rhs = BUILDERS[name.split("+")[0].split()[0]](p, n, L, self.boundary)
+            library = name.split("+")[0].split()[0]
+            rhs = BUILDERS[library](p, n, L, self.boundary)
+            if rhs is not None:
+                # the same semi-discrete system as ours without the cut-off, checked once
+                raw = scene(self.scene_name, "fd", n, 1e-6, 10, 'numerics.regularisation="resolve"')
+                ours = build_solver(raw)[1](np.zeros(1), y[None], np.array([[L]]))[0].reshape(-1)
+                diff = np.abs(rhs(0.0, y.reshape(-1)) - ours).max() / np.abs(ours).max()
+                print(f"    ({library} RHS vs ours (resolve), n = {n}: {diff:.1e})")
             if rhs is not None and "+cut" in name:
                 rhs = with_cutoff(rhs, n, L, grid.k_cut, self.boundary)
             self._rhs[key] = (rhs, y.reshape(-1), sc.run.t_end_s, sc.run.save_every_s)

@@ -115,6 +115,9 @@ def test_fig2_references():
         ("figS3_viscosity", ["--plot-only", "-o", "{tmp}/x.png"]),
         ("travelling_waves", ["--replot", "-o", "{tmp}/x.png"]),
         ("regularisation", ["--plot-only", "--out", "{tmp}"]),
+        ("fig2_wave_size", ["--plot-only", "--runs", "{tmp}", "-o", "{tmp}/x.png"]),
+        ("fig3_patterns", ["--plot-only", "--runs", "{tmp}", "-o", "{tmp}/x.png"]),
+        ("fig5_imposed_flow", ["--plot-only", "--runs", "{tmp}", "-o", "{tmp}/x.png"]),
     ],
 )
 def test_redraw_without_data_is_a_one_line_error(name, args, tmp_path):

@@ -2,8 +2,8 @@
 
 Each member of a batch has its own step size and error control, so a batch
 changes nothing but round-off: in the finite-volume solver the elliptic solve
-is per member, and in the spectral one the conjugate-gradient iteration stops
-when *every* member has converged (the others get a more accurate solve).  The
+is per member, and in the spectral one the Chebyshev iteration runs the count
+of the batch's worst member (the others get a more accurate solve).  The
 tolerance below is ten times the run's ``rtol``: a wrong member order, a
 shared step size or a lost member shows at order one.
 """

@@ -80,7 +80,9 @@ def test_the_bounds_hold_the_generalised_eigenvalues(seed, n, deformation, lengt
 )
 def test_the_solve_meets_its_energy_norm_tolerance(seed, n, deformation, rtol, members):
     """|s - s_exact|_A <= rtol |s_exact|_A for every member of a batch, from a
-    poor first guess (the right-hand side itself)."""
+    poor first guess (the right-hand side itself).  The bound is nearly tight
+    (0.96 rtol was the worst of 4000 draws), and the dense reference, refined
+    once, is good to about 1e-13: hence the 10 % allowance."""
     grid = SpectralGrid(n, rtol=rtol)
     Ls = np.full((members, 1), L)
     c, m, rng = _coefficients(seed, n, members, deformation)
@@ -88,9 +90,15 @@ def test_the_solve_meets_its_energy_norm_tolerance(seed, n, deformation, rtol, m
     s = grid.solve_stress(c, m, f, Ls, guess=f)
     for j in range(members):
         A, _ = _dense(grid, c[j], m[j], Ls[j : j + 1])
-        exact = solve(A, f[j], assume_a="pos")
+        exact = _dense_solve(A, f[j])
         e = s[j] - exact
-        assert np.sqrt(e @ A @ e) <= rtol * np.sqrt(exact @ A @ exact)
+        assert np.sqrt(e @ A @ e) <= 1.1 * rtol * np.sqrt(exact @ A @ exact)
+
+
+def _dense_solve(A, f):
+    """Cholesky and one step of iterative refinement."""
+    x = solve(A, f, assume_a="pos")
+    return x + solve(A, f - A @ x, assume_a="pos")
 
 
 def test_uniform_coefficients_take_one_iteration_and_are_exact():
@@ -139,8 +147,9 @@ def test_tridiagonal_solves_against_dense(members):
 
 def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch):
     """The run's stress-solve tolerance (1e-5 of the step tolerance) moves
-    eps(10 T) by a small fraction of the time integration's own error (measured
-    3-5 % at n = 128; the bound leaves a factor 3)."""
+    eps(10 T) by a small fraction of the time integration's own error.  Measured
+    here (n = 64, rtol 1e-6): 0.1 %; a solve 1000 times looser (1e-8) moves it by
+    7.8 % and fails the 2 % bound."""
     import simulate.run as R
     from simulate.scene import load_scene
 
@@ -168,7 +177,7 @@ def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch)
     monkeypatch.setitem(R.SOLVERS, "spectral", exact_solves)
     tight_solve = eps_end(1e-6)
     integration = np.linalg.norm(loose - reference)
-    assert np.linalg.norm(loose - tight_solve) < 0.15 * integration
+    assert np.linalg.norm(loose - tight_solve) < 0.02 * integration
 
 
 def test_a_member_far_outside_a_tube_gets_nan_and_does_not_hold_up_the_batch():
@@ -185,6 +194,46 @@ def test_a_member_far_outside_a_tube_gets_nan_and_does_not_hold_up_the_batch():
     assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
     assert grid.iterations < 60
     A, _ = _dense(grid, c[0], m[0], Ls[:1])
-    exact = solve(A, f[0], assume_a="pos")
+    exact = _dense_solve(A, f[0])
     e = s[0] - exact
-    assert np.sqrt(e @ A @ e) <= 1e-10 * np.sqrt(exact @ A @ exact)
+    assert np.sqrt(e @ A @ e) <= 1.1e-10 * np.sqrt(exact @ A @ exact)
+
+
+@pytest.mark.parametrize("bad", ["zero mobility", "negative mobility", "nan right-hand side"])
+def test_a_non_physical_member_gets_nan_not_a_wrong_answer(bad):
+    n = 16
+    grid = SpectralGrid(n, rtol=1e-10)
+    c, m, rng = _coefficients(4, n, 2, 0.1)
+    f = c * (1 + rng.normal(0, 0.1, (2, n)))
+    if bad == "zero mobility":
+        m[1, 3] = 0.0
+    elif bad == "negative mobility":
+        m[1, 3] = -m[1, 3]
+    else:
+        f[1, 3] = np.nan
+    s = grid.solve_stress(c, m, f, np.full((2, 1), L), guess=f)
+    assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
+
+
+def test_a_failed_solve_does_not_poison_the_next_one():
+    """The right-hand side keeps the last stress as the next first guess; a member
+    whose solve failed (NaN) restarts from its pointwise stress instead."""
+    from simulate.rhs import RightHandSide
+    from simulate.terms import assemble
+    from stability.parameters import Parameters
+
+    n = 32
+    rhs = RightHandSide(assemble(Parameters()), SpectralGrid(n, rtol=1e-10))
+    z = np.arange(n) / n
+    healthy = 1 + 0.05 * np.sin(2 * np.pi * z)
+    collapsed = healthy.copy()
+    collapsed[5] = 0.12  # a radius of 0.12 a*: far outside the solve's bounds
+    y = np.stack([np.stack([a * a, a * a]) for a in (healthy, collapsed)])
+    Ls = np.full((2, 1), L)
+    first = rhs(np.zeros(2), y, Ls)
+    assert np.isnan(first[1]).all() and np.isfinite(first[0]).all()
+    y[1] = y[0]
+    again = rhs(np.zeros(2), y, Ls)
+    assert np.isfinite(again).all()
+    # both solved to the solve's tolerance, from different first guesses (1.2e-6 apart)
+    np.testing.assert_allclose(again[1], again[0], rtol=0, atol=1e-5 * np.abs(again[0]).max())
