@@ -55,7 +55,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
+from figure_cli import data_path, figure_parser, positive_int, require_data, write_data  # noqa: E402
 
 RTOLS = (1e-4, 1e-6)
 #: steps(rtol 1e-6) / steps(rtol 1e-4) below this: the step is set by stability
@@ -374,7 +374,8 @@ def report(data: dict) -> str:
             rs = _series(data, sweep, m, reg, RTOLS[1])
             if rs:
                 cells = [
-                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} ({r['solve_iterations_per_rhs']:.1f})"
+                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} "
+                    f"({r['solve_iterations_per_rhs']:.1f})"
                     for r in rs
                 ]
                 lines.append(f"  {sweep:6s} {m:8s} {reg:7s} " + ", ".join(cells))
@@ -394,10 +395,8 @@ def report(data: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Measure (unless ``--plot-only``), write the JSON, draw, print the exponents."""
     parser = figure_parser(__doc__, HERE / "cost_scaling.png", quick="small n, 1 repeat")
-    parser.add_argument("--repeat", type=int, default=None, help="runs per point (3)")
+    parser.add_argument("--repeat", type=positive_int, default=None, help="runs per point (3)")
     args = parser.parse_args(argv)
-    if args.repeat is not None and args.repeat < 1:
-        parser.error(f"--repeat must be >= 1, got {args.repeat}")
     path = data_path(args.output)
     if args.plot_only:
         data = require_data(path)

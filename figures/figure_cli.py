@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["figure_parser", "data_path", "read_data", "require_data", "write_data"]
+__all__ = ["figure_parser", "positive_int", "data_path", "read_data", "require_data", "write_data"]
 
 
 def figure_parser(
@@ -43,6 +43,14 @@ def figure_parser(
             "--workers", type=int, default=os.cpu_count() or 1, help="local processes (all cores)"
         )
     return parser
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type``: an integer >= 1 (``--repeat``, counts)."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
 
 
 def data_path(output: Path) -> Path:

@@ -74,6 +74,7 @@ sys.path.insert(0, str(HERE))
 from figure_cli import (  # noqa: E402  (beside this script)
     data_path,
     figure_parser,
+    positive_int,
     read_data,
     require_data,
     write_data,
@@ -434,14 +435,12 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
 def main(argv: list[str] | None = None) -> int:
     """Measure (unless ``--plot-only``), write the JSON, draw the figure, print the table."""
     parser = figure_parser(__doc__, HERE / "work_precision.png", quick="small grids, few settings")
-    parser.add_argument("--repeat", type=int, default=None, help="runs per setting (3)")
+    parser.add_argument("--repeat", type=positive_int, default=None, help="runs per setting (3)")
     parser.add_argument("--only", default="abc", help="studies to run: any of a, b, c")
     args = parser.parse_args(argv)
     only = set(args.only.replace(",", ""))
     if not only <= set("abc"):
         parser.error(f"--only takes letters of a, b, c, got {args.only!r}")
-    if args.repeat is not None and args.repeat < 1:
-        parser.error(f"--repeat must be >= 1, got {args.repeat}")
     path = data_path(args.output)
     if args.plot_only:
         data = require_data(path)

@@ -94,7 +94,7 @@ class SpectralGrid:
         self._ik_unit[-1] = 0.0  # the Nyquist mode has no derivative
         self.iterations = 0
         self._mask = _MaskCache(self._make_mask)
-        self._dot = None
+        self._dot = parseval_dot(self.n)
 
     def nodes(self, L):
         return np.asarray(L).reshape(-1, 1) * np.arange(self.n) / self.n
@@ -169,8 +169,9 @@ class SpectralGrid:
             out -= ik * back[:, 1]
             return out
 
-        k2 = (2 * math.pi * self._m / L) ** 2
-        k2[:, -1] = 0.0  # as in the operator: the Nyquist mode has no derivative
+        # the preconditioner's symbol from the operator's own derivative (so the
+        # Nyquist mode, which has none, gets none here either)
+        k2 = ik.imag**2
         c_mean = c.mean(axis=-1, keepdims=True)
         m_mean = m.mean(axis=-1, keepdims=True)
         symbol = c_mean + m_mean * k2
@@ -179,8 +180,6 @@ class SpectralGrid:
             np.minimum(c_ratio.min(axis=-1), m_ratio.min(axis=-1)),
             np.maximum(c_ratio.max(axis=-1), m_ratio.max(axis=-1)),
         )
-        if self._dot is None:
-            self._dot = parseval_dot(n)
         x, its = chebyshev(
             apply,
             rhs_hat,

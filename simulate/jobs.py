@@ -101,7 +101,6 @@ def scene_base(scene: Scene | str | Path, overrides: Sequence[str] = ()) -> tupl
 # ----------------------------------------------------------------------
 # Running a batch's jobs into a directory
 # ----------------------------------------------------------------------
-# ----------------------------------------------------------------------
 def run_batch(
     batch: Batch,
     out_dir: str | Path,

@@ -5,35 +5,20 @@ diffusive modes set a stability limit that no longer moves with rtol."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "cost_scaling.py"
+from .scripts import load, run_quick
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cs") / "cs.png"
-    argv = [sys.executable, str(SCRIPT), "--quick", "--quiet", "-o", str(out)]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stderr[-2000:]
-    for suffix in (".png", ".pdf", ".json"):
-        assert out.with_suffix(suffix).stat().st_size > 0
+    data, done = run_quick("cost_scaling", tmp_path_factory.mktemp("cs") / "cs.png")
     assert "fitted exponents" in done.stdout
-    return json.loads(out.with_suffix(".json").read_text())
+    return data
 
 
 def _load():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("figure_cost_scaling", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load("cost_scaling")
 
 
 def test_all_points_ran(quick):

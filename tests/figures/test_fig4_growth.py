@@ -3,29 +3,22 @@ the analysis helpers on known answers."""
 
 from __future__ import annotations
 
-import json
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-FIGURES = Path(__file__).resolve().parents[2] / "figures"
+from .scripts import FIGURES, run_quick
+
 sys.path.insert(0, str(FIGURES))
 
 import growth_runs  # noqa: E402
 
 
 def _quick(tmp_path: Path, *extra: str) -> dict:
-    out = tmp_path / "fig4.png"
-    argv = [sys.executable, str(FIGURES / "fig4_growth.py"), "--quick", "--quiet"]
-    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stderr[-2000:]
-    for suffix in (".png", ".pdf", ".json"):
-        assert out.with_suffix(suffix).stat().st_size > 0
-    return json.loads(out.with_suffix(".json").read_text())
+    runs = ["--runs", str(tmp_path / "runs")]
+    return run_quick("fig4_growth", tmp_path / "fig4.png", *runs, *extra)[0]
 
 
 def test_fig4_quick_runs_resumes_and_replots(tmp_path):

@@ -3,33 +3,20 @@ writes the figure and its JSON; the settling rule against known answers."""
 
 from __future__ import annotations
 
-import importlib.util
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
-FIGURES = Path(__file__).resolve().parents[2] / "figures"
+from .scripts import load, run_quick
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("figure_fig5", FIGURES / "fig5_imposed_flow.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load("fig5_imposed_flow")
 
 
 def _quick(tmp_path: Path, *extra: str) -> dict:
-    out = tmp_path / "fig5.png"
-    argv = [sys.executable, str(FIGURES / "fig5_imposed_flow.py"), "--quick", "--quiet"]
-    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    for suffix in (".png", ".pdf", ".json"):
-        assert out.with_suffix(suffix).stat().st_size > 0
-    return json.loads(out.with_suffix(".json").read_text())
+    runs = ["--runs", str(tmp_path / "runs")]
+    return run_quick("fig5_imposed_flow", tmp_path / "fig5.png", *runs, *extra, timeout=120)[0]
 
 
 def test_fig5_quick(tmp_path):

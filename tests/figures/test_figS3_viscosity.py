@@ -2,26 +2,17 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-FIGURES = Path(__file__).resolve().parents[2] / "figures"
+from .scripts import FIGURES, run_quick
 
 
 def test_figS3_quick(tmp_path):
-    out = tmp_path / "figS3.png"
-    argv = [sys.executable, str(FIGURES / "figS3_viscosity.py"), "--quick", "--quiet"]
-    argv += ["--workers", "2", "--runs", str(tmp_path / "runs"), "-o", str(out)]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stderr[-2000:]
-    for suffix in (".png", ".pdf", ".json"):
-        assert out.with_suffix(suffix).stat().st_size > 0
-    data = json.loads(out.with_suffix(".json").read_text())
+    runs = ["--workers", "2", "--runs", str(tmp_path / "runs")]
+    data, _ = run_quick("figS3_viscosity", tmp_path / "figS3.png", *runs)
     # the exact lambda_lin is not the paper's approximation mu^(-1/4) but close to it:
     # -0.247 over 0.4-5 mPa s (docs/travelling_waves.md)
     assert data["fits"]["lambda_lin"]["exponent"] == pytest.approx(-0.247, abs=0.002)

@@ -4,8 +4,6 @@ the settling time, the wave-size references) against known answers."""
 
 from __future__ import annotations
 
-import importlib.util
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -13,25 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-FIGURES = Path(__file__).resolve().parents[2] / "figures"
-
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(f"figure_{name}", FIGURES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from .scripts import FIGURES, run_quick
+from .scripts import load as _load
 
 
 def _quick(name: str, tmp_path: Path, *extra: str) -> dict:
-    out = tmp_path / f"{name}.png"
-    argv = [sys.executable, str(FIGURES / f"{name}.py"), "--quick", "--quiet"]
-    argv += ["--runs", str(tmp_path / "runs"), "-o", str(out), *extra]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    for suffix in (".png", ".pdf", ".json"):
-        assert out.with_suffix(suffix).stat().st_size > 0
-    return json.loads(out.with_suffix(".json").read_text())
+    runs = ["--runs", str(tmp_path / "runs")]
+    return run_quick(name, tmp_path / f"{name}.png", *runs, *extra, timeout=120)[0]
 
 
 def test_fig2_quick(tmp_path):
@@ -127,3 +113,19 @@ def test_redraw_without_data_is_a_one_line_error(name, args, tmp_path):
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: no data at "), done.stderr
+
+
+@pytest.mark.parametrize("name", ["cost_scaling", "work_precision"])
+def test_a_repeat_below_one_is_refused(name, tmp_path):
+    argv = [
+        sys.executable,
+        str(FIGURES / f"{name}.py"),
+        "--repeat",
+        "0",
+        "-o",
+        str(tmp_path / "x.png"),
+    ]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "--repeat: must be >= 1, got 0" in done.stderr
+    assert not (tmp_path / "x.json").exists()
