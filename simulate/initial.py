@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from .grids import SpectralGrid
+from .engine.grids import SpectralGrid
 
 __all__ = ["radius_perturbation", "initial_state", "saved_state", "resample"]
 
@@ -185,7 +185,7 @@ def _project(grid, y: np.ndarray, L: float) -> np.ndarray:
     cut-off band).  The deviation from equilibrium is projected, not the state:
     it vanishes at held ends, so its odd extension is continuous there and the
     truncated series does not ring."""
-    out = 1.0 + grid.project(y - 1.0, np.array([L]))
+    out = 1.0 + np.asarray(grid.project(y - 1.0, float(L)))
     if getattr(grid, "fixed_left", False):
         out[..., 0] = 1.0
     if getattr(grid, "fixed_right", False):

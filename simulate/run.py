@@ -2,7 +2,8 @@ r"""Run scenes: build the solver a scene asks for, integrate, and keep the resul
 (:class:`~simulate.result.RunResult`).
 
 Solvers are registered by name in :data:`SOLVERS` (``spectral``, ``fd``); both
-use the same :class:`~simulate.rhs.RightHandSide` and the same stepper.
+use the same vector field (:mod:`simulate.engine.vector_field`) and the same
+compiled integration (:mod:`simulate.engine.integrate`).
 
 Growing tubes
 -------------
@@ -27,31 +28,14 @@ import math
 
 import numpy as np
 
-from .grids import FDGrid, SpectralGrid
+from .engine.integrate import integrate
+from .engine.vector_field import tendencies
 from .initial import initial_state, resample
 from .result import RunResult
-from .rhs import RightHandSide, fields
-from .stepper import integrate
-from .terms import assemble
+from .engine.grids import FDGrid
+from .solver import SOLVERS, build_solver
 
 __all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
-
-
-def _spectral(scene, n: int, k_cut: float):
-    # The stress solve's energy-norm error at 1e-5 of the step tolerance: on the
-    # Fig 3 run (n = 128) the solve then moves eps(10 T) by at most 5 % of the
-    # integration error at rtol 1e-4 ... 1e-6 (mostly through the accepted steps it
-    # shifts) and by 1e-4 of it at rtol 1e-8 (tests/simulate/test_elliptic.py).  The
-    # floor is near the solve's round-off (about 1e-11 in the energy norm).
-    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-5 * scene.numerics.rtol, 1e-13))
-
-
-def _fd(scene, n: int, k_cut: float):
-    return FDGrid(n, boundary=scene.tube.boundary, k_cut=k_cut)
-
-
-#: Grid constructors by ``[numerics] method``.
-SOLVERS = {"spectral": _spectral, "fd": _fd}
 
 
 class RunFailed(RuntimeError):
@@ -62,45 +46,9 @@ class RunFailed(RuntimeError):
         self.result = result
 
 
-def _k_cut(scene) -> float:
-    nu = scene.numerics
-    if nu.regularisation == "resolve" or scene.band_edge_k_per_m is None:
-        return math.inf
-    return nu.cutoff_fraction * scene.band_edge_k_per_m
-
-
-def build_solver(scene, n: int | None = None):
-    """``(grid, rhs)`` for ``scene`` with ``n`` points (default: the scene's)."""
-    grid = SOLVERS[scene.numerics.method](scene, n or scene.numerics.n, _k_cut(scene))
-    terms = assemble(scene.parameters, scene.effects, scene.coupling)
-    inflow = None
-    if scene.tube.boundary == "flow":
-        f, area = scene.flow, math.pi * scene.parameters.a**2
-
-        def inflow(t):
-            return (f.J_net + f.J_osc * np.cos(f.omega_rad_per_s * np.asarray(t))) / area
-
-    return grid, RightHandSide(terms, grid, inflow)
-
-
 #: A radius below this fraction of a* counts as zero: the error control would
 #: otherwise shrink the step towards the singularity until it gives up.
 RADIUS_FLOOR = 1e-3
-
-
-def _check(grid, L_of_t):
-    def check(t, y):
-        # one vectorised test for the batch; a message only for members that fail
-        low = ~(y[:, 0] > RADIUS_FLOOR**2)
-        out: list[str | None] = [None] * y.shape[0]
-        for i in np.flatnonzero(low.any(axis=1)):
-            j = int(np.argmax(low[i]))
-            z = float(grid.nodes(L_of_t(t[i : i + 1]))[0, j])
-            where = f"at z = {z:.4g} m, t = {t[i]:.6g} s"
-            out[i] = f"radius reached zero (a < {RADIUS_FLOOR:g} a*) {where}"
-        return out
-
-    return check
 
 
 def batch_key(scene) -> str:
@@ -132,14 +80,16 @@ def run(scene, *, progress: bool = False) -> RunResult:
 def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     """Integrate scenes that differ only in ``[initial]`` as one batch.
 
-    The stepper advances all members as one array (one right-hand-side call
-    per stage for the batch), each with its own step size and error control,
-    so every member meets its tolerance; a member that fails leaves the batch
-    and its result (``status == "failed"``) holds what it had computed.
+    The engine advances all members in one compiled call per chunk
+    (:func:`simulate.engine.integrate.integrate`, ``vmap`` over the members),
+    each with its own step size and error control, so every member meets its
+    tolerance; a member that fails stops and its result (``status ==
+    "failed"``) holds what it had computed.
 
-    In each result's ``work``, ``steps`` and ``rejected`` are the member's own;
-    ``nfev`` (right-hand-side calls) and ``wall_s`` are the batch's, shared by
-    ``batch_size`` members.
+    In each result's ``work``, ``steps``, ``rejected``, ``nfev`` (right-hand
+    sides) and the chosen step sizes are the member's own; ``wall_s`` (the
+    integration) and ``compile_s`` (compiling its programs, 0 when cached) are
+    the batch's, shared by ``batch_size`` members.
 
     Raises
     ------
@@ -180,37 +130,29 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             sizes.append(sizes[-1] * 2)
     bounds.append(math.inf)
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        desc = scene.name if M == 1 else f"{scene.name} x{M}"
-        bar = tqdm(total=float(t_save[-1]), unit="s", desc=desc, leave=False)
-
-    def report(tmin):
-        if bar is not None:
-            bar.update(tmin - bar.n)
+    bar = _progress_bar(scene, M, float(t_save[-1])) if progress else None
 
     frames: list[list[np.ndarray]] = [[] for _ in range(M)]
     times: list[list[float]] = [[] for _ in range(M)]
     status, message = ["ok"] * M, [""] * M
     work = [
-        {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "batch_size": M} for _ in range(M)
+        {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "compile_s": 0.0, "batch_size": M}
+        for _ in range(M)
     ]
     # the step sizes the controller chose, over all segments (the clipped last step aside)
     h_min, h_max = np.full(M, np.inf), np.zeros(M)
-    h_sum, h_count = np.zeros(M), np.zeros(M, dtype=int)
+    h_sum, h_count = np.zeros(M), np.zeros(M)
     live = list(range(M))  # members still running, in the order of ``y``
     y = None
-    grid = rhs = None
+    grid = solver = None
     spectral = nu.method == "spectral"
     periodic = tube.boundary == "periodic"
     for seg, n in enumerate(sizes):
-        grid, rhs = build_solver(scene, n)
+        grid, solver = build_solver(scene, n)
         t0 = bounds[seg]
         if y is None:
             y = np.concatenate(
-                [initial_state(sc.initial, tube.boundary, grid, L0, rhs) for sc in scenes]
+                [initial_state(sc.initial, tube.boundary, grid, L0, solver) for sc in scenes]
             )
         else:
             y = resample(y, n, spectral, periodic)
@@ -221,49 +163,50 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
         if len(seg_t) < 2:
             continue
         res = integrate(
-            rhs,
-            y,
+            tendencies,
+            y - 1.0,
             seg_t,
-            length=length,
+            solver.problem,
             method=nu.stepper,
             rtol=nu.rtol,
             atol=nu.atol,
             dt=nu.dt_s,  # without it, the first step from Hairer's estimate
-            check=_check(grid, length),
-            progress=report,
+            radius_floor=RADIUS_FLOOR,
+            progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
         )
-        st = res.stats
-        h_min[live] = np.minimum(h_min[live], st.h_min)
-        h_max[live] = np.maximum(h_max[live], st.h_max)
-        h_sum[live] += st.h_sum
-        h_count[live] += st.h_count
+        chose = np.isfinite(res.h_mean)
+        h_min[live] = np.where(chose, np.fmin(h_min[live], res.h_min), h_min[live])
+        h_max[live] = np.where(chose, np.fmax(h_max[live], res.h_max), h_max[live])
+        h_sum[live] += np.where(chose, res.h_mean * res.steps, 0.0)
+        h_count[live] += np.where(chose, res.steps, 0)
         survivors = []
         for row, i in enumerate(live):
-            work[i]["steps"] += int(st.steps[row])
-            work[i]["rejected"] += int(st.rejected[row])
-            work[i]["nfev"] += int(st.nfev)
-            work[i]["wall_s"] += st.wall_s
+            work[i]["steps"] += int(res.steps[row])
+            work[i]["rejected"] += int(res.rejected[row])
+            work[i]["nfev"] += int(res.nfev[row])
+            work[i]["wall_s"] += res.wall_s
+            work[i]["compile_s"] += res.compile_s
             saved = int(res.saved[row])
             keep = np.isin(seg_t[:saved], t_save)
             keep[0] = seg == 0
             for j in np.flatnonzero(keep):
-                frames[i].append(res.y[row, j])
+                frames[i].append(1.0 + res.y[row, j])
                 times[i].append(seg_t[j])
             if res.status[row] != "ok":
-                status[i], message[i] = "failed", res.message[row]
+                status[i] = "failed"
+                message[i] = _failure_message(res, row, grid, length, nu)
+            elif res.interrupted:
+                status[i], message[i] = "interrupted", f"interrupted at t = {seg_t[saved - 1]:.6g} s"
             else:
                 survivors.append((row, saved))
         live = [live[row] for row, _ in survivors]
-        if not live:
+        if not live or res.interrupted:
             break
-        y = np.stack([res.y[row, saved - 1] for row, saved in survivors])
+        y = np.stack([1.0 + res.y[row, saved - 1] for row, saved in survivors])
     if bar is not None:
         bar.close()
-    # iterations of the spectral stress solve, summed over the batch's calls
-    solve_iterations = int(getattr(grid, "iterations", 0))
     results = []
     for i, sc in enumerate(scenes):
-        work[i]["solve_iterations"] = solve_iterations
         chose = h_count[i] > 0
         work[i] |= {
             "dt_min_s": float(h_min[i]) if chose else None,
@@ -271,12 +214,46 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             "dt_max_s": float(h_max[i]) if chose else None,
         }
         results.append(
-            _result(sc, grid, rhs, length, frames[i], times[i], status[i], message[i], work[i])
+            _result(sc, grid, solver, length, frames[i], times[i], status[i], message[i], work[i])
         )
     return results
 
 
-def _result(scene, grid, rhs, length, frames, times, status, message, work) -> RunResult:
+def _periods(scene, t: float) -> float:
+    return t / scene.period_s if scene.period_s else t
+
+
+def _progress_bar(scene, M: int, t_end: float):
+    """A bar that counts linear periods (seconds for a scene with none)."""
+    from tqdm import tqdm
+
+    desc = scene.name if M == 1 else f"{scene.name} x{M}"
+    unit = "periods" if scene.period_s else "s"
+    total = _periods(scene, t_end)
+    fmt = "{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}, {rate_fmt}]"
+    return tqdm(total=total, desc=desc, unit=unit[:-1], bar_format=fmt, leave=False)
+
+
+def _failure_message(res, row: int, grid, length, nu) -> str:
+    """The one-line cause of a member's failure, for its result and the index."""
+    t = float(res.t_stop[row])
+    kind = res.message[row]
+    if kind == "radius":
+        A = 1.0 + res.stop[row][0]
+        j = int(np.argmin(A))
+        z = float(grid.nodes(length(np.array([t])))[0, j])
+        return f"radius reached zero (a < {RADIUS_FLOOR:g} a*) at z = {z:.4g} m, t = {t:.6g} s"
+    if kind == "fixed step":
+        return (
+            f"the fixed step dt = {nu.dt_s:.3g} s left the physical states (radius through "
+            f"zero or overflow) at t = {t:.6g} s; use a smaller dt_s"
+        )
+    if kind == "step size collapsed":
+        return f"step size collapsed below {1e-9 * max(1.0, t):.3g} s at t = {t:.6g} s"
+    return f"{kind} at t = {t:.6g} s"
+
+
+def _result(scene, grid, solver, length, frames, times, status, message, work) -> RunResult:
     """One member's :class:`RunResult`: everything on the final grid, fluxes from the saves."""
     spectral = scene.numerics.method == "spectral"
     periodic = scene.tube.boundary == "periodic"
@@ -286,46 +263,57 @@ def _result(scene, grid, rhs, length, frames, times, status, message, work) -> R
     )
     t = np.asarray(times)
     Ls = length(t)
-    Q = _node_flux(rhs, grid, t, stack, Ls) * (math.pi * scene.parameters.a**2)
-    eps, g = fields(stack)
+    q, its = _node_flux(solver, grid, t, stack, Ls)
+    work["solve_iterations"] = its
+    eps = np.sqrt(stack[:, 0]) - 1.0
     return RunResult(
         scene=scene,
         t=t,
         z=grid.nodes(Ls[-1:])[0],
         L=Ls[:, 0],
         eps=eps,
-        c=g / (1 + eps) ** 2,
-        Q=Q,
+        c=stack[:, 1] / (1 + eps) ** 2,
+        Q=q * (math.pi * scene.parameters.a**2),
         status=status,
         message=message,
         work=work,
     )
 
 
-def _node_flux(rhs, grid, t, y, L, chunk: int = 256):
+def _node_flux(solver, grid, t, y, L, chunk: int = 256):
     """Volume flux per reference area at the nodes (faces averaged) of frames
-    ``y`` ``(F, 2, N)`` at times ``t`` ``(F,)`` and lengths ``L`` ``(F, 1)``.
+    ``y`` ``(F, 2, N)`` at times ``t`` ``(F,)`` and lengths ``L`` ``(F, 1)``, and
+    the mean iterations of the stress solve per frame (0 for finite volumes).
 
-    The frames go through the right-hand side's batched flux ``chunk`` at a
-    time: one call per frame cost ~0.18 s (FD) and ~1.3 s (spectral) for the
-    2001 frames of a 200-period run, as much as the run's share of a batch of
-    300; batched it is 5-9 times cheaper (measured 2026-12-13).
+    The frames go through one compiled, batched call ``chunk`` at a time (the
+    last chunk padded with its last frame, so every call has one shape).
     """
-    parts, lefts = [], []
-    for i in range(0, len(t), chunk):
-        _, qi, q_left = rhs.stress_and_flux(t[i : i + chunk], y[i : i + chunk], L[i : i + chunk])
-        parts.append(qi)
-        lefts.append(q_left)
+    F = len(t)
+    parts, lefts, its = [], [], []
+    for i in range(0, F, chunk):
+        sl = slice(i, min(i + chunk, F))
+        pad = chunk - (sl.stop - sl.start)
+        ti, yi, Li = t[sl], y[sl], L[sl]
+        if pad:
+            ti = np.concatenate([ti, np.repeat(ti[-1:], pad)])
+            yi = np.concatenate([yi, np.repeat(yi[-1:], pad, axis=0)])
+            Li = np.concatenate([Li, np.repeat(Li[-1:], pad, axis=0)])
+        qi, q_left, it = solver.flux(ti, np.nan_to_num(yi, nan=1.0), Li)
+        k = sl.stop - sl.start
+        parts.append(qi[:k])
+        lefts.append(q_left[:k])
+        its.append(it[:k])
     q = np.concatenate(parts)
+    iterations = float(np.mean(np.concatenate(its)))
     if not isinstance(grid, FDGrid):
-        return q
+        return q, iterations
     if grid.periodic:
-        return 0.5 * (q + np.roll(q, 1, axis=-1))
-    out = np.empty((len(t), grid.size))
+        return 0.5 * (q + np.roll(q, 1, axis=-1)), iterations
+    out = np.empty((F, grid.size))
     out[:, 1:-1] = 0.5 * (q[:, 1:] + q[:, :-1])
-    if lefts[0] is not None:
+    if grid.boundary == "flow":
         out[:, 0] = np.concatenate(lefts)  # the imposed inflow
     else:
         out[:, 0] = q[:, 0] if grid.fixed_left else 0.0
     out[:, -1] = q[:, -1] if grid.fixed_right else 0.0
-    return out
+    return out, iterations

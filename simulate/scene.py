@@ -73,7 +73,7 @@ __all__ = [
 
 BOUNDARIES: tuple[str, ...] = ("periodic", "closed", "sealed", "flow")
 METHODS: tuple[str, ...] = ("spectral", "fd")
-STEPPERS: tuple[str, ...] = ("dopri5", "bs32")
+STEPPERS: tuple[str, ...] = ("dopri5", "tsit5", "bs32")
 REGULARISATIONS: tuple[str, ...] = ("cutoff", "resolve")
 NOISE_BASES: tuple[str, ...] = ("modes", "white")
 

@@ -313,14 +313,14 @@ def _numerics(nu: _Table, tube: Tube, run: Run) -> Numerics:
         dt = nu.number("dt_s", low=0)
         if dt > run.t_end_s:
             raise nu.error(f"dt_s must be <= t_end_s = {run.t_end_s:.6g}, got {_fmt(dt)}")
-    rtol = nu.number("rtol", 1e-6, low=0)
+    rtol = nu.number("rtol", 1e-5, low=0)
     if rtol >= 1:
         raise nu.error(f"rtol must be < 1, got {_fmt(rtol)}")
     return Numerics(
         method=method,
         n=n,
         rtol=rtol,
-        atol=nu.number("atol", 1e-9, low=0),
+        atol=nu.number("atol", 1e-16, low=0),
         dt_s=dt,
         stepper=nu.choice("stepper", "dopri5", STEPPERS),
         regularisation=nu.choice("regularisation", "cutoff", REGULARISATIONS),

@@ -80,7 +80,13 @@ class Terms:
 
 
 def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Terms:
-    """Build the :class:`Terms` of a scene from the enabled ``effects`` only."""
+    """Build the :class:`Terms` of a scene from the enabled ``effects`` only.
+
+    ``params`` is a :class:`~stability.parameters.Parameters` or anything with
+    its attributes: the compiled engine passes traced JAX scalars
+    (:class:`simulate.engine.problem.Values`), the travelling-wave code plain
+    floats; the terms are plain arithmetic, so both get the same functions.
+    """
     effects = validate_effects(effects)
     p = params
     r = 2 * p.d_c / p.a
@@ -98,7 +104,9 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
         raise ValueError(f"unknown coupling {coupling!r}")
 
     pieces: list[Callable[[Array, Array], Array]] = [lambda eps, g: p.E * eps]
-    if "nonlinear_elasticity" in effects and p.kappa:
+    # Only the effect switches decide which terms exist (never a parameter's value,
+    # which the engine traces: a new value must run the same compiled program).
+    if "nonlinear_elasticity" in effects:
         pieces.append(lambda eps, g: p.kappa * (eps * eps * eps))  # not eps**3: pow is slow
     if "strain_softening" in effects:
         pieces.append(lambda eps, g: p.sigma0 * activation(eps, g) * (1 - eps / p.eps_sigma))
@@ -144,7 +152,7 @@ def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Te
     elif diffusion:
 
         def dispersivity(v2):
-            return np.full_like(v2, p.D)
+            return 0.0 * v2 + p.D  # an array like v2, numpy or JAX
     else:
         dispersivity = None
 

@@ -1,0 +1,352 @@
+r"""Time integration by diffrax, compiled whole, batched by ``vmap``, run in chunks.
+
+:func:`integrate` advances a batch of states ``X0`` of shape ``(M, ...)`` under
+a vector field ``f(t, X, args)`` of one member, saving at ``t_save``.  Each
+member has its own step size, error control, and result: a member that fails
+(a radius through zero, a step size that collapses, too many steps) stops
+and the others go on.
+
+The run is cut into *chunks* of a fixed number of save times (``chunk`` frames):
+one compiled call integrates all members over one chunk, starting from where
+the last one stopped (the state, the PI controller's memory and the step it
+proposed), so a chunked run takes the steps of an unchunked one except that
+each chunk's last step ends on the chunk's end.  Between chunks, and only
+there, Python runs: the progress bar, the frames to the host, an interrupt.
+Every chunk has the same shapes, so a run compiles two programs (its start and
+its chunk) whatever its length.
+
+Methods (``[numerics] stepper``), each with its source:
+
+* ``dopri5``: Dormand & Prince (1980), *J. Comput. Appl. Math.* 6, 19-26;
+  order 5, an embedded order-4 estimate, FSAL; dense output of order 4
+  (Shampine 1986).  :class:`diffrax.Dopri5`.
+* ``tsit5``: Tsitouras (2011), *Comput. Math. Appl.* 62, 770-775; order 5,
+  FSAL.  :class:`diffrax.Tsit5`.
+* ``bs32``: Bogacki & Shampine (1989), *Appl. Math. Lett.* 2, 321-325; order
+  3, an embedded order-2 estimate, FSAL; cubic Hermite dense output.
+  :class:`diffrax.Bosh3`.
+
+The error control is :class:`~simulate.engine.controller.FieldController`
+(the size of the whole deviation sets the scale); with ``dt`` the steps are
+fixed (``t0 + j dt``) and not controlled.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import diffrax
+import numpy as np
+
+from .controller import FieldController
+from .jaxconfig import jax, jnp
+
+__all__ = ["METHODS", "Method", "Integration", "integrate"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """An explicit Runge--Kutta pair: its diffrax solver, the order ``q`` of its
+    error estimate (for the controller) and the right-hand sides per step."""
+
+    name: str
+    solver: Callable[[], diffrax.AbstractSolver]
+    q: int
+    stages: int
+
+
+METHODS: dict[str, Method] = {
+    "dopri5": Method("dopri5", diffrax.Dopri5, q=5, stages=6),
+    "tsit5": Method("tsit5", diffrax.Tsit5, q=5, stages=6),
+    "bs32": Method("bs32", diffrax.Bosh3, q=3, stages=3),
+}
+
+@dataclass
+class Integration:
+    """Saved states and what happened to each member.
+
+    ``y`` has shape ``(M, n_save, ...)``; frames a member did not reach are NaN.
+    ``status[i]`` is ``"ok"`` or ``"failed"`` and ``message[i]`` says why;
+    ``stop[i]`` is the state where a failed member stopped and ``t_stop[i]`` its time.
+    ``steps``, ``rejected`` and the chosen step sizes are per member; ``nfev``
+    counts right-hand sides per member from the steps (``stages`` per step, one
+    per chunk start, two for the first step's estimate).  ``wall_s`` is the
+    integration only, ``compile_s`` the compilation of the two programs (zero
+    when they came from this process's or the disk's cache).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    status: list[str]
+    message: list[str]
+    saved: np.ndarray
+    steps: np.ndarray
+    rejected: np.ndarray
+    nfev: np.ndarray
+    h_min: np.ndarray
+    h_max: np.ndarray
+    h_mean: np.ndarray
+    t_stop: np.ndarray
+    stop: np.ndarray
+    wall_s: float = 0.0
+    compile_s: float = 0.0
+    interrupted: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+def _event(floor: float | None, fixed: bool):
+    """The event that stops a member: its radius below ``floor`` somewhere, or (fixed
+    steps, which cannot reject) a state that is no longer finite."""
+
+    def cond(t, y, args, **kwargs):
+        stop = jnp.asarray(False)
+        if floor is not None:
+            stop = stop | (jnp.min(y[0]) <= floor * floor - 1.0)
+        if fixed:
+            stop = stop | ~jnp.isfinite(jnp.sum(y))
+        return stop
+
+    return diffrax.Event(cond)
+
+
+def _controller(method: Method, rtol, atol, t_end, dtmin):
+    return FieldController(rtol, atol, q=method.q, t_end=t_end, dtmin=dtmin)
+
+
+@jax.jit(static_argnames=("f", "method"))
+def _start(X0, t0, t_end, args, rtol, atol, *, f, method):
+    """The first step (Hairer's estimate) and the controller's state, per member."""
+    m = METHODS[method]
+
+    def one(x0):
+        ctrl = _controller(m, rtol, atol, t_end, 0.0)
+        term = diffrax.ODETerm(f)
+        t1, state = ctrl.init(term, t0, t_end, x0, None, args, m.solver().func, m.q)
+        return t1 - t0, state
+
+    return jax.vmap(one)(X0)
+
+
+@jax.jit(static_argnames=("f", "method", "fixed", "floor", "max_steps"))
+def _chunk(X0, t0, t1, ts, args, rtol, atol, dt0, state, dtmin, *, f, method, fixed, floor, max_steps):
+    """One chunk for every member: saves at ``ts``, the end state and the counts."""
+    m = METHODS[method]
+    saveat = diffrax.SaveAt(ts=ts, t1=True, controller_state=not fixed)
+
+    def one(x0, h0, st):
+        if fixed:
+            ctrl, st = diffrax.ConstantStepSize(), None
+        else:
+            ctrl = _controller(m, rtol, atol, t1, dtmin)
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(f),
+            m.solver(),
+            t0,
+            t1,
+            h0,
+            x0,
+            args,
+            saveat=saveat,
+            stepsize_controller=ctrl,
+            adjoint=diffrax.ForwardMode(),
+            event=_event(floor, fixed),
+            max_steps=max_steps,
+            throw=False,
+            controller_state=st,
+        )
+        stats = (sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
+        new_state = st if fixed else sol.controller_state
+        return sol.ys[:-1], sol.ys[-1], sol.ts[-1], sol.result._value, stats, new_state
+
+    return jax.vmap(one)(X0, dt0, state)
+
+
+def _compiled(fn, *args, **static):
+    """Call a jitted ``fn``, returning ``(out, seconds spent compiling)``.
+
+    The compilation is timed separately by lowering first: ``lower().compile()``
+    hits the same caches (this process's, then the disk's) as a plain call.
+    """
+    start = _time.perf_counter()
+    compiled = fn.lower(*args, **static).compile()
+    spent = _time.perf_counter() - start
+    return compiled, spent
+
+
+def integrate(
+    f: Callable,
+    X0,
+    t_save,
+    args=None,
+    *,
+    method: str = "dopri5",
+    rtol: float = 1e-6,
+    atol: float = 1e-14,
+    dt: float | None = None,
+    dt_min: float = 1e-9,
+    radius_floor: float | None = None,
+    max_steps: int = 200_000,
+    chunk: int | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Integration:
+    """Integrate ``dX/dt = f(t, X, args)`` for a batch, saving at ``t_save``.
+
+    Parameters
+    ----------
+    f
+        The vector field of one member, a pure JAX function; its identity is
+        part of the compiled program (pass the same function to reuse it).
+    X0
+        Initial states ``(M, ...)`` at ``t_save[0]``.
+    t_save
+        Increasing save times; the last is the final time.
+    args
+        A pytree shared by the members (traced: new values reuse the program).
+    dt
+        Fixed step size (no error control) if given.
+    dt_min
+        A step below ``dt_min * max(1, t_end)`` fails the member.
+    radius_floor
+        If given, a member whose ``1 + X[0]`` falls to ``radius_floor**2`` or
+        below somewhere stops with the message the caller writes
+        (``status == "failed"``, ``message == "stopped"``).
+    max_steps
+        Per member and chunk; more fail the member.
+    chunk
+        Save times per compiled call; default: all of them, rounded up to a
+        power of two (so runs of similar lengths share a program), at most
+        what fits in 32 MB for the batch.
+    progress
+        Called with the time reached after every chunk.
+    """
+    X0 = np.asarray(X0, dtype=float)
+    t_save = np.asarray(t_save, dtype=float)
+    M, n_save = X0.shape[0], len(t_save)
+    t_first, t_end = float(t_save[0]), float(t_save[-1])
+    out = np.full((M, n_save) + X0.shape[1:], np.nan)
+    out[:, 0] = X0
+    status, message = ["ok"] * M, [""] * M
+    saved = np.ones(M, dtype=int)
+    steps = np.zeros(M, dtype=int)
+    rejected = np.zeros(M, dtype=int)
+    starts = 0
+    t_stop = np.full(M, t_end)
+    stop = X0.copy()
+    fixed = dt is not None
+    if chunk is None:
+        chunk = chunk_size(n_save - 1, X0[0].size * M)
+    res = Integration(
+        t_save, out, status, message, saved, steps, rejected, np.zeros(M, dtype=int),
+        np.full(M, np.nan), np.full(M, np.nan), np.full(M, np.nan), t_stop, stop,
+    )
+    if n_save < 2 or M == 0:
+        return res
+    rtol_j, atol_j = jnp.asarray(rtol), jnp.asarray(atol)
+    dtmin = jnp.asarray(dt_min * max(1.0, abs(t_end)))
+    wall = compile_s = 0.0
+    live = np.ones(M, dtype=bool)
+    X = X0
+    if fixed:
+        h = np.full(M, float(dt))
+        state = jnp.zeros(M)  # unused by fixed steps; a placeholder of fixed shape
+    else:
+        start_fn, spent = _compiled(
+            _start, X, jnp.asarray(t_first), jnp.asarray(t_end), args, rtol_j, atol_j,
+            f=f, method=method,
+        )
+        compile_s += spent
+        t_clock = _time.perf_counter()
+        h, state = start_fn(X, jnp.asarray(t_first), jnp.asarray(t_end), args, rtol_j, atol_j)
+        h = np.asarray(h)
+        wall += _time.perf_counter() - t_clock
+        starts += 2
+    chunk_fn = None
+    i0 = 0
+    try:
+        while i0 < n_save - 1:
+            i1 = min(i0 + chunk, n_save - 1)
+            ts = t_save[i0 + 1 : i1 + 1]
+            t0, t1 = t_save[i0], t_save[i1]
+            if fixed and t1 < t_end:  # chunks end on the step grid t_first + j dt
+                t1 = min(t_first + np.ceil((t1 - t_first) / dt - 1e-9) * dt, t_end)
+            pad = chunk - len(ts)  # the last chunk: repeat its end (same shapes)
+            ts_c = np.concatenate([ts, np.full(pad, ts[-1])]) if pad else ts
+            call_args = (
+                X, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts_c), args, rtol_j, atol_j,
+                jnp.asarray(h), state, dtmin,
+            )
+            static = dict(f=f, method=method, fixed=fixed, floor=radius_floor, max_steps=max_steps)
+            if chunk_fn is None:
+                chunk_fn, spent = _compiled(_chunk, *call_args, **static)
+                compile_s += spent
+            t_clock = _time.perf_counter()
+            ys, y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
+            ys, y_end, t_last, result = (np.asarray(a) for a in (ys, y_end, t_last, result))
+            acc, rej = np.asarray(acc), np.asarray(rej)
+            wall += _time.perf_counter() - t_clock
+            starts += 1
+            k = len(ts)
+            ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
+            for i in np.flatnonzero(live):
+                steps[i] += acc[i]
+                rejected[i] += rej[i]
+                good = result[i] == 0
+                n_ok = k if good else int(np.argmin(ok_frames[i])) if not ok_frames[i].all() else k
+                out[i, i0 + 1 : i0 + 1 + n_ok] = ys[i, :n_ok]
+                saved[i] = i0 + 1 + n_ok
+                if not good:
+                    live[i] = False
+                    status[i] = "failed"
+                    message[i] = _failure(int(result[i]), fixed)
+                    last = i0 + n_ok  # the last frame saved
+                    reached = np.isfinite(t_last[i]) and np.isfinite(y_end[i]).all()
+                    t_stop[i] = float(t_last[i]) if reached else float(t_save[last])
+                    stop[i] = y_end[i] if reached else out[i, last]
+            if fixed:
+                h = np.full(M, float(dt))
+            else:
+                h = np.asarray(state[5])
+            # a stopped member rides along at the uniform state (a few cheap steps)
+            X = np.where(live[(slice(None),) + (None,) * (X0.ndim - 1)], y_end, 0.0)
+            if not fixed:
+                h = np.where(live, h, t_end - t_first)
+            i0 = i1
+            if progress is not None:
+                progress(float(t_save[i1]))
+            if not live.any():
+                break
+    except KeyboardInterrupt:
+        res.interrupted = True
+    res.wall_s, res.compile_s = wall, compile_s
+    if not fixed:
+        _, h_min, h_max, h_sum, count, *_ = state
+        h_min, h_max, h_sum, count = (np.asarray(a) for a in (h_min, h_max, h_sum, count))
+        chose = count > 0
+        res.h_min = np.where(chose, h_min, np.nan)
+        res.h_max = np.where(chose, h_max, np.nan)
+        res.h_mean = np.where(chose, h_sum / np.maximum(count, 1), np.nan)
+    else:
+        res.h_min = res.h_max = res.h_mean = np.full(M, float(dt))
+    stages = METHODS[method].stages
+    res.nfev = stages * (steps + rejected) + starts
+    return res
+
+
+def chunk_size(frames: int, values_per_frame: int, budget_bytes: float = 32e6) -> int:
+    """Save times per chunk: ``frames`` rounded up to a power of two, capped by
+    what fits in ``budget_bytes`` (rounded down to a power of two)."""
+    want = 1 << max(0, int(frames - 1).bit_length())
+    fits = max(1, int(budget_bytes // (8 * max(1, values_per_frame))))
+    return max(1, min(want, 1 << (fits.bit_length() - 1)))
+
+
+def _failure(code: int, fixed: bool) -> str:
+    if code == int(diffrax.RESULTS.event_occurred._value):
+        return "fixed step" if fixed else "radius"
+    if code == int(diffrax.RESULTS.max_steps_reached._value):
+        return "too many steps"
+    if code == int(diffrax.RESULTS.dt_min_reached._value):
+        return "step size collapsed"
+    return f"diffrax result {code}"

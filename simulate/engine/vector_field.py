@@ -1,0 +1,143 @@
+r"""The semi-discrete right-hand side of one tube, compiled.
+
+The engine integrates the *deviation* from the uniform state,
+:math:`X=(A-1,\,g-1)` with :math:`A=(a/a^*)^2` and :math:`g=\mathcal C/\mathcal C^*`
+(equations in :mod:`simulate.terms`).  Everything below is computed from the
+deviation without first forming an O(1) quantity and subtracting it again, so a
+linear mode of amplitude :math:`10^{-9}` keeps its digits: the strain is
+:math:`\epsilon=u/(1+\sqrt{1+u})`, the stress solve is for
+:math:`\sigma-\sigma^*` (the uniform stress is a constant, which the operator
+maps to :math:`c\,\sigma^*`), the concentration gradient is that of
+:math:`(v-u)/A`.
+
+One evaluation:
+
+1. pointwise stress :math:`P-P^*`, mobility :math:`m`, :math:`c=2(1+\epsilon)/\eta`;
+2. the grid's stress solve and the volume flux :math:`q=-m\,\partial_z\sigma`;
+3. the chemical flux :math:`F=\tilde c\,q-\mathcal D A\,\partial_z\tilde c`;
+4. the grid's tendencies: :math:`-\partial_zq`, :math:`R-\partial_zF`,
+   projected and with fixed ends held.
+
+A state with :math:`A\le0` somewhere (a stage of a too-long step through a
+radius of zero) or a non-finite chemical gets NaN tendencies: the controller
+rejects the step, instead of the stress solve failing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import namedtuple
+from dataclasses import dataclass
+
+from stability.parameters import PARAMETER_NAMES, Parameters
+
+from ..terms import assemble
+from .grids import FDGrid, SpectralGrid
+from .jaxconfig import jax, jnp
+
+__all__ = ["Values", "Problem", "tendencies", "stress_and_flux"]
+
+#: The model's parameters as a pytree of (traced) scalars, named as in Parameters.
+Values = namedtuple("Values", PARAMETER_NAMES)
+
+
+def values(params: Parameters) -> Values:
+    """The parameters of a :class:`~stability.parameters.Parameters` as :class:`Values`."""
+    return Values(*(float(getattr(params, name)) for name in PARAMETER_NAMES))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What the right-hand side of one tube needs: a JAX pytree.
+
+    Static (they select the compiled program): the grid's sizes and kinds,
+    ``effects`` and ``coupling``.  Traced (new values reuse it): the
+    parameters, the length law :math:`L(t)=\\min(L_0+vt,L_f)`, the inflow
+    :math:`q(0,t)=q_{net}+q_{osc}\\cos\\omega t` (volume flux per reference
+    area, m/s; used by ``flow`` ends only) and the grid's ``k_cut``.
+    """
+
+    grid: SpectralGrid | FDGrid
+    params: Values
+    L0: float
+    rate: float = 0.0
+    L_final: float = float("inf")
+    q_net: float = 0.0
+    q_osc: float = 0.0
+    omega: float = 0.0
+    effects: tuple[str, ...] = ()
+    coupling: str = "local"
+
+    def length(self, t):
+        return jnp.minimum(self.L0 + self.rate * t, self.L_final)
+
+    def inflow(self, t):
+        if self.grid.boundary != "flow":
+            return None
+        return self.q_net + self.q_osc * jnp.cos(self.omega * t)
+
+    def terms(self):
+        return assemble(self.params, frozenset(self.effects), self.coupling)
+
+
+Problem = jax.tree_util.register_dataclass(
+    Problem,
+    data_fields=["grid", "params", "L0", "rate", "L_final", "q_net", "q_osc", "omega"],
+    meta_fields=["effects", "coupling"],
+)
+
+
+def _fields(X):
+    """``(u, eps, v, A, bad)`` of a deviation ``X`` of shape ``(2, N)``, with a bad
+    state replaced by the uniform one (so the arithmetic stays finite)."""
+    u, v = X[0], X[1]
+    bad = ~(jnp.min(u) > -1.0) | ~jnp.isfinite(jnp.sum(v))
+    u = jnp.where(bad, 0.0, u)
+    v = jnp.where(bad, 0.0, v)
+    A = 1.0 + u
+    eps = u / (1.0 + jnp.sqrt(A))
+    return u, eps, v, A, bad
+
+
+def stress_and_flux(problem: Problem, t, X):
+    """``(sigma - sigma*, q, q_left, iterations)`` for the deviation ``X`` at time ``t``."""
+    T = problem.terms()
+    _, eps, v, _, _ = _fields(X)
+    return _mechanics(problem, T, t, eps, 1.0 + v)
+
+
+def _mechanics(problem, T, t, eps, g):
+    L = problem.length(t)
+    q_left = problem.inflow(t)
+    P = T.stress(eps, g) - T.stress(0.0, 1.0)
+    sigma, q, its = problem.grid.stress_flux(T.viscous(eps), T.mobility(eps), P, L, q_left)
+    return sigma, q, q_left, its
+
+
+def tendencies(t, X, problem: Problem):
+    """``dX/dt`` of one tube (the signature of a diffrax vector field)."""
+    grid = problem.grid
+    T = problem.terms()
+    u, eps, v, A, bad = _fields(X)
+    g = 1.0 + v
+    L = problem.length(t)
+    _, q, q_left, _ = _mechanics(problem, T, t, eps, g)
+    ct_dev = (v - u) / A  # c/c* - 1
+    F = None
+    chem_left = None
+    if T.advects:
+        F = (1.0 + grid.to_faces(ct_dev)) * q
+        if q_left is not None:
+            # inflowing fluid carries the equilibrium concentration; outflow the local one
+            chem_left = jnp.where(q_left > 0, q_left, q_left * (1.0 + ct_dev[0]))
+    if T.dispersivity is not None:
+        Af = grid.to_faces(A)
+        diffusive = T.dispersivity(q * q / Af) * Af * grid.grad(ct_dev, L)
+        F = -diffusive if F is None else F - diffusive
+    dX = grid.tendencies(q, T.reaction(eps, g), F, L, q_left, chem_left)
+    return jnp.where(bad, jnp.nan, dX)
+
+
+def replace(problem: Problem, **changes) -> Problem:
+    """A copy of ``problem`` with ``changes`` (``grid=``, ``L0=``, ...)."""
+    return dataclasses.replace(problem, **changes)

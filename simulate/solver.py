@@ -1,0 +1,131 @@
+r"""From a scene to the engine: the grid, the compiled right-hand side, the problem.
+
+:func:`build_solver` gives ``(grid, solver)`` for a scene: ``grid`` is a
+:class:`~simulate.engine.grids.SpectralGrid` or
+:class:`~simulate.engine.grids.FDGrid` (by ``[numerics] method``, registered
+in :data:`SOLVERS`), ``solver`` a :class:`Solver` holding the model's terms,
+the engine's :class:`~simulate.engine.vector_field.Problem`, and host-side
+(numpy in, numpy out) batched evaluations of the right-hand side and of the
+stress and flux, for initial states, analysis and tests.  The time integration
+itself is :func:`simulate.engine.integrate.integrate` of
+:func:`simulate.engine.vector_field.tendencies`, driven by :mod:`simulate.run`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .engine.grids import FDGrid, SpectralGrid
+from .engine.jaxconfig import jax, jnp
+from .engine.vector_field import Problem, stress_and_flux, tendencies, values
+from .terms import Terms, assemble
+
+__all__ = ["SOLVERS", "Solver", "build_solver", "k_cut"]
+
+
+def _spectral(scene, n: int, k_cut: float):
+    # The stress solve's energy-norm error (of the deviation from the uniform
+    # stress) at 1e-3 of the step tolerance: on the Fig 3 tube (n = 64 and 128, 10
+    # periods) the solve then moves eps(10 T) by 0.02-0.06 % of the integration
+    # error at rtol 1e-4 ... 1e-6, with 9.5 iterations per solve at rtol 1e-5 (11.1
+    # at 1e-5 of it, 8.7 at 1e-2; tests/simulate/test_elliptic.py).  The floor is
+    # near the solve's round-off (about 1e-11 in the energy norm).
+    return SpectralGrid(n, k_cut=k_cut, rtol=max(1e-3 * scene.numerics.rtol, 1e-13))
+
+
+def _fd(scene, n: int, k_cut: float):
+    L_max = scene.growth.final_length_m if scene.growth is not None else scene.tube.length_m
+    grid = FDGrid(n, boundary=scene.tube.boundary, k_cut=k_cut)
+    # the projection's two transforms only where the cut-off removes a mode
+    return replace(grid, cutoff=math.isfinite(k_cut) and grid.removes_modes(L_max, k_cut))
+
+
+#: Grid constructors by ``[numerics] method``.
+SOLVERS = {"spectral": _spectral, "fd": _fd}
+
+
+def k_cut(scene) -> float:
+    """The cut-off wavenumber of the scene's regularisation (``inf``: none)."""
+    nu = scene.numerics
+    if nu.regularisation == "resolve" or scene.band_edge_k_per_m is None:
+        return math.inf
+    return nu.cutoff_fraction * scene.band_edge_k_per_m
+
+
+@jax.jit
+def _batched_tendencies(problem, t, X, L):
+    def one(ti, xi, li):
+        return tendencies(ti, xi, replace(problem, L0=li, rate=0.0, L_final=jnp.inf))
+
+    return jax.vmap(one)(t, X, L)
+
+
+@jax.jit
+def _batched_flux(problem, t, X, L):
+    def one(ti, xi, li):
+        _, q, q_left, its = stress_and_flux(
+            replace(problem, L0=li, rate=0.0, L_final=jnp.inf), ti, xi
+        )
+        return q, (jnp.zeros(()) if q_left is None else q_left), its
+
+    return jax.vmap(one)(t, X, L)
+
+
+@dataclass(frozen=True)
+class Solver:
+    """A scene's model on one grid: terms (numpy), the engine's problem, host calls.
+
+    ``problem.L0``/``rate``/``L_final`` carry the scene's length law; the host
+    calls take explicit lengths.
+    """
+
+    terms: Terms
+    grid: SpectralGrid | FDGrid
+    problem: Problem
+
+    def __call__(self, t, y, L) -> np.ndarray:
+        """``dy/dt`` of absolute states ``y = (A, g)``, shape ``(M, 2, N)``, at times
+        ``t`` ``(M,)`` and lengths ``L`` ``(M, 1)``."""
+        y = np.asarray(y, dtype=float)
+        M = y.shape[0]
+        t = np.broadcast_to(np.asarray(t, dtype=float).reshape(-1), (M,))
+        L = np.broadcast_to(np.asarray(L, dtype=float).reshape(-1), (M,))
+        out = _batched_tendencies(self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L))
+        return np.asarray(out)
+
+    def flux(self, t, y, L):
+        """``(q, q_left, iterations)``: the volume flux per reference area (on the
+        faces for finite volumes, at the nodes for Fourier), the imposed inflow
+        (zeros without ``flow`` ends) and the stress solve's iterations, per state."""
+        y = np.asarray(y, dtype=float)
+        M = y.shape[0]
+        t = np.broadcast_to(np.asarray(t, dtype=float).reshape(-1), (M,))
+        L = np.broadcast_to(np.asarray(L, dtype=float).reshape(-1), (M,))
+        q, q_left, its = _batched_flux(
+            self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L)
+        )
+        return np.asarray(q), np.asarray(q_left), np.asarray(its)
+
+
+def build_solver(scene, n: int | None = None) -> tuple[SpectralGrid | FDGrid, Solver]:
+    """``(grid, solver)`` for ``scene`` with ``n`` points (default: the scene's)."""
+    grid = SOLVERS[scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
+    tube, growth, flow = scene.tube, scene.growth, scene.flow
+    area = math.pi * scene.parameters.a**2
+    problem = Problem(
+        grid=grid,
+        params=values(scene.parameters),
+        L0=tube.length_m,
+        rate=growth.rate_m_per_s if growth is not None else 0.0,
+        L_final=growth.final_length_m if growth is not None else math.inf,
+        q_net=flow.J_net / area if flow is not None else 0.0,
+        q_osc=flow.J_osc / area if flow is not None else 0.0,
+        omega=flow.omega_rad_per_s if flow is not None else 0.0,
+        effects=tuple(sorted(scene.effects)),
+        coupling=scene.coupling,
+    )
+    terms = assemble(scene.parameters, scene.effects, scene.coupling)
+    return grid, Solver(terms, grid, problem)
