@@ -153,8 +153,8 @@ def discretisation(scene, L: float, n: int) -> Discretisation:
     """The dense operators of the scene's spectral solver with ``n`` points at ``L``."""
     from .run import build_solver
 
-    grid, rhs = build_solver(scene, n)
-    return discretise(rhs.terms, grid, L)
+    grid, solver = build_solver(scene, n)
+    return discretise(solver.terms, grid, L)
 
 
 def _predict(points: list[Point], disc: Discretisation) -> tuple[np.ndarray, float]:

@@ -1,7 +1,8 @@
 r"""The periodic spectral right-hand side as dense matrices, and its exact Jacobian.
 
 The travelling-wave solver (:mod:`simulate.travelling`) needs the tendencies
-of :class:`simulate.rhs.RightHandSide` on a :class:`simulate.grids.SpectralGrid`
+of the compiled right-hand side (:mod:`simulate.engine.vector_field`) on a
+:class:`simulate.engine.grids.SpectralGrid`
 and their derivative.  Here the same discrete operations are written with dense
 matrices: :math:`D` the spectral derivative (``grid.grad``/``grid.div``, the
 Nyquist mode without derivative), :math:`\Pi` the grid's projection

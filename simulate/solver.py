@@ -19,11 +19,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .engine.grids import FDGrid, SpectralGrid
+from .engine.integrate import Integration, integrate
 from .engine.jaxconfig import jax, jnp
 from .engine.vector_field import Problem, stress_and_flux, tendencies, values
 from .terms import Terms, assemble
 
-__all__ = ["SOLVERS", "Solver", "build_solver", "k_cut"]
+from stability.model import EFFECTS, validate_effects
+from stability.parameters import Parameters
+
+__all__ = ["SOLVERS", "Solver", "build_solver", "solver_for", "k_cut"]
 
 
 def _spectral(scene, n: int, k_cut: float):
@@ -74,6 +78,11 @@ def _batched_flux(problem, t, X, L):
     return jax.vmap(one)(t, X, L)
 
 
+@jax.jit
+def _jacobian(problem, t, X):
+    return jax.jacfwd(lambda x: tendencies(t, x, problem))(X)
+
+
 @dataclass(frozen=True)
 class Solver:
     """A scene's model on one grid: terms (numpy), the engine's problem, host calls.
@@ -96,6 +105,32 @@ class Solver:
         out = _batched_tendencies(self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L))
         return np.asarray(out)
 
+    def with_grid(self, **changes) -> Solver:
+        """This solver on its grid with ``changes`` (e.g. ``rtol=1e-14`` for the stress solve)."""
+        grid = replace(self.grid, **changes)
+        return replace(self, grid=grid, problem=replace(self.problem, grid=grid))
+
+    def integrate(self, y0, t_save, *, L: float | None = None, **options) -> Integration:
+        """Integrate absolute states ``y0`` ``(M, 2, N)`` over ``t_save`` on a tube of
+        fixed length ``L`` (default: the scene's length law); ``options`` go to
+        :func:`simulate.engine.integrate.integrate`.  The saved ``y`` are absolute."""
+        problem = self.problem
+        if L is not None:
+            problem = replace(problem, L0=float(L), rate=0.0, L_final=math.inf)
+        res = integrate(tendencies, np.asarray(y0, dtype=float) - 1.0, t_save, problem, **options)
+        res.y = res.y + 1.0
+        res.stop = res.stop + 1.0
+        return res
+
+    def jacobian(self, y, L: float, t: float = 0.0) -> np.ndarray:
+        """The Jacobian ``d(dy/dt)/dy`` at the absolute state ``y`` ``(2, N)``, shape
+        ``(2N, 2N)`` (rows and columns ``A_0..A_{N-1}, g_0..g_{N-1}``), by forward-mode
+        automatic differentiation of the compiled right-hand side."""
+        problem = replace(self.problem, L0=float(L), rate=0.0, L_final=math.inf)
+        X = jnp.asarray(np.asarray(y, dtype=float) - 1.0)
+        J = _jacobian(problem, jnp.asarray(float(t)), X)
+        return np.asarray(J).reshape(X.size, X.size)
+
     def flux(self, t, y, L):
         """``(q, q_left, iterations)``: the volume flux per reference area (on the
         faces for finite volumes, at the nodes for Fourier), the imposed inflow
@@ -110,22 +145,45 @@ class Solver:
         return np.asarray(q), np.asarray(q_left), np.asarray(its)
 
 
+def solver_for(
+    grid: SpectralGrid | FDGrid,
+    params: Parameters,
+    effects=EFFECTS,
+    coupling: str = "local",
+    **problem,
+) -> Solver:
+    """A :class:`Solver` for ``grid`` and a model, without a scene; ``problem``
+    sets the length law or the inflow (:class:`~simulate.engine.vector_field.Problem`)."""
+    effects = validate_effects(effects)
+    defaults = dict(L0=1.0, rate=0.0, L_final=math.inf, q_net=0.0, q_osc=0.0, omega=0.0)
+    return Solver(
+        assemble(params, effects, coupling),
+        grid,
+        Problem(
+            grid=grid,
+            params=values(params),
+            effects=tuple(sorted(effects)),
+            coupling=coupling,
+            **(defaults | problem),
+        ),
+    )
+
+
 def build_solver(scene, n: int | None = None) -> tuple[SpectralGrid | FDGrid, Solver]:
     """``(grid, solver)`` for ``scene`` with ``n`` points (default: the scene's)."""
     grid = SOLVERS[scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
     tube, growth, flow = scene.tube, scene.growth, scene.flow
     area = math.pi * scene.parameters.a**2
-    problem = Problem(
-        grid=grid,
-        params=values(scene.parameters),
+    solver = solver_for(
+        grid,
+        scene.parameters,
+        scene.effects,
+        scene.coupling,
         L0=tube.length_m,
         rate=growth.rate_m_per_s if growth is not None else 0.0,
         L_final=growth.final_length_m if growth is not None else math.inf,
         q_net=flow.J_net / area if flow is not None else 0.0,
         q_osc=flow.J_osc / area if flow is not None else 0.0,
         omega=flow.omega_rad_per_s if flow is not None else 0.0,
-        effects=tuple(sorted(scene.effects)),
-        coupling=scene.coupling,
     )
-    terms = assemble(scene.parameters, scene.effects, scene.coupling)
-    return grid, Solver(terms, grid, problem)
+    return grid, solver

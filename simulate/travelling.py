@@ -286,25 +286,16 @@ def start_from_simulation(
     to :func:`newton`.
     """
     from .run import build_solver
-    from .stepper import integrate
 
-    grid, rhs = build_solver(scene, n)
-    disc = discretise(rhs.terms, grid, L)
+    grid, solver = build_solver(scene, n)
+    disc = discretise(solver.terms, grid, L)
     mode, _ = linear_travelling_mode(disc, 1, direction)
     Y0 = disc.projector @ (1.0 + 2 * amplitude * mode).T
     period = scene.period_s or 100.0
     t_end = periods * period
     ts = np.array([0.0, t_end - period / 10, t_end])
     nu = scene.numerics
-    res = integrate(
-        rhs,
-        Y0.T[None],
-        ts,
-        length=lambda t: np.full((len(t), 1), L),
-        rtol=nu.rtol,
-        atol=nu.atol,
-        dt0=period / 50,
-    )
+    res = solver.integrate(Y0.T[None], ts, L=L, method=nu.stepper, rtol=nu.rtol, atol=nu.atol)
     if res.status[0] != "ok":
         raise RuntimeError(f"the start-up run failed: {res.message[0]}")
     Y1, Y2 = res.y[0, 1], res.y[0, 2]

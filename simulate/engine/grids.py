@@ -125,15 +125,22 @@ class SpectralGrid:
         """Remove the masked modes of ``f`` (shape ``(..., n)``)."""
         return self._irfft(jnp.fft.rfft(f) * self._keep(L))
 
-    def _solve_hat(self, c, m, rhs_hat, L, guess_hat):
-        """The ``rfft`` of the stress from that of the right-hand side, and the count.
+    def _solve_hat(self, c, m, rhs_hat, L):
+        r"""The ``rfft`` of the stress from that of the right-hand side, and the count.
 
         Chebyshev iteration preconditioned by the operator with the
         coefficients replaced by their means, which is diagonal in Fourier
         space; its Rayleigh quotient against the operator lies between the
         smallest and the largest of ``c/mean(c)`` and ``m/mean(m)``: exact
         bounds, so the count is known before the loop.  Each iteration is one
-        inverse and one forward transform, of two rows each.
+        inverse and one forward transform, of two rows each.  The start is the
+        preconditioner's solution, whose residual is at most ``1 - lo/hi`` of
+        the right-hand side.
+
+        The solve is a ``custom_linear_solve``: its derivative is the implicit
+        one, :math:`\dot\sigma=\mathcal L^{-1}(\dot f-\dot{\mathcal L}\sigma)`, whatever
+        the iteration count (which changes with the state, and is 0 at the
+        uniform state), so autodiff Jacobians are those of the exact solve.
         """
         ik = self._ik(L)
         cm = jnp.stack([c, m])
@@ -143,33 +150,40 @@ class SpectralGrid:
             back = jnp.fft.rfft(real * cm)  # c s and m ds/dz
             return back[0] - ik * back[1]
 
-        # the symbol from the operator's own derivative (no k^2 for the Nyquist mode)
+        # the symbol from the operator's own derivative (no k^2 for the Nyquist mode);
+        # only the preconditioner and the bounds: constants for the derivative
         k2 = ik.imag**2
-        c_mean, m_mean = c.mean(), m.mean()
+        c0, m0 = jax.lax.stop_gradient((c, m))
+        c_mean, m_mean = c0.mean(), m0.mean()
         symbol = c_mean + m_mean * k2
-        c_ratio, m_ratio = c / c_mean, m / m_mean
+        c_ratio, m_ratio = c0 / c_mean, m0 / m_mean
         bounds = (
             jnp.minimum(c_ratio.min(), m_ratio.min()),
             jnp.maximum(c_ratio.max(), m_ratio.max()),
         )
         weights = np.full(self.n // 2 + 1, 2.0)
         weights[0] = weights[-1] = 1.0  # the mean and the Nyquist mode count once
+        rtol = jax.lax.stop_gradient(self.rtol)
 
         def dot(u, v):  # the real-space inner product by Parseval (up to a factor n)
             return jnp.sum(weights * (u.real * v.real + u.imag * v.imag))
 
-        return chebyshev(
-            apply, rhs_hat, guess_hat, lambda r: r / symbol, bounds, rtol=self.rtol, dot=dot
-        )
+        def precondition(r):
+            return r / symbol
+
+        def solve(matvec, b):
+            return chebyshev(matvec, b, precondition(b), precondition, bounds, rtol=rtol, dot=dot)
+
+        return jax.lax.custom_linear_solve(apply, rhs_hat, solve, has_aux=True)
 
     def solve_stress(self, c, m, rhs, L):
-        """``(s, iterations)`` with ``c s - d/dz(m ds/dz) = rhs``, started from ``rhs / c``."""
-        s_hat, its = self._solve_hat(c, m, jnp.fft.rfft(rhs), L, jnp.fft.rfft(rhs / c))
+        """``(s, iterations)`` with ``c s - d/dz(m ds/dz) = rhs``."""
+        s_hat, its = self._solve_hat(c, m, jnp.fft.rfft(rhs), L)
         return self._irfft(s_hat), its
 
     def stress_flux(self, c, m, P, L, q_left=None):
         """The stress, the volume flux ``q = -m ds/dz`` at the nodes, and the count."""
-        s_hat, its = self._solve_hat(c, m, jnp.fft.rfft(c * P), L, jnp.fft.rfft(P))
+        s_hat, its = self._solve_hat(c, m, jnp.fft.rfft(c * P), L)
         sigma, ds = self._irfft(jnp.stack([s_hat, self._ik(L) * s_hat]))
         return sigma, -m * ds, its
 

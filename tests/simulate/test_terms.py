@@ -14,14 +14,20 @@ import itertools
 import numpy as np
 import pytest
 
-from simulate.grids import FDGrid, SpectralGrid
-from simulate.rhs import RightHandSide, fields
+from simulate.engine.grids import FDGrid, SpectralGrid
+from simulate.engine.jaxconfig import jax
+from simulate.engine.vector_field import tendencies
+from simulate.solver import solver_for
 from simulate.terms import assemble
 from stability.model import EFFECTS, Model
 from stability.parameters import Parameters
 
 PARAMS = Parameters()
 L = 7e-3
+
+
+def fields(y):
+    return np.sqrt(y[..., 0, :]) - 1.0, y[..., 1, :]
 
 
 def smooth_state(grid, L=L):
@@ -70,7 +76,7 @@ EFFECT_SETS += [frozenset({"advection"}), frozenset({"diffusion", "taylor_disper
 @pytest.mark.parametrize("effects", EFFECT_SETS, ids=lambda e: "+".join(sorted(e)) or "none")
 def test_spectral_rhs_satisfies_sympy_model(coupling, effects):
     grid = SpectralGrid(64, rtol=1e-14)
-    rhs = RightHandSide(assemble(PARAMS, effects, coupling), grid)
+    rhs = solver_for(grid, PARAMS, effects, coupling)
     y = smooth_state(grid)
     dy = rhs(np.zeros(1), y, np.array([[L]]))
     rv, rc = residuals(Model(coupling=coupling, effects=effects), grid, y, dy)
@@ -87,7 +93,7 @@ def test_finite_volume_rhs_converges_at_second_order():
     for n in (64, 128, 256):
         fd = FDGrid(n, "periodic")
         y = smooth_state(fd)
-        dy = RightHandSide(assemble(PARAMS), fd)(np.zeros(1), y, np.array([[L]]))
+        dy = solver_for(fd, PARAMS)(np.zeros(1), y, np.array([[L]]))
         errors.append(max(residuals(model, fd, y, dy)))
     slopes = -np.diff(np.log(errors)) / np.log(2)
     assert np.all(slopes > 1.8), (errors, slopes)
@@ -117,17 +123,31 @@ def test_discrete_balances_close(boundary, rng):
     g = 1 + 0.1 * np.sin(2 * np.pi * z / L) + 0.002 * rng.standard_normal(z.size)
     y = np.stack([(1 + eps) ** 2, g])[None]
     if boundary == "periodic":
-        y = grid.project(y, np.array([L]))
-    dy = RightHandSide(terms, grid)(np.zeros(1), y, np.array([[L]]))
+        y = np.asarray(grid.project(y, L))
+    dy = solver_for(grid, PARAMS)(np.zeros(1), y, np.array([[L]]))
     w = np.ones(grid.size)
     if boundary != "periodic":
         w[0] = w[-1] = 0.5  # trapezoid weights of the half cells
     e2, g2 = fields(y)
     R = terms.reaction(e2[0], g2[0])
     if boundary == "periodic":
-        R = grid.project(R[None, None], np.array([L]))[0, 0]
+        R = np.asarray(grid.project(R, L))
     assert abs(np.sum(w * dy[0, 0])) < 1e-12 * np.sum(w * np.abs(dy[0, 0]))
     assert abs(np.sum(w * (dy[0, 1] - R))) < 1e-12 * np.sum(w * np.abs(dy[0, 1]))
+
+
+@pytest.mark.parametrize("effect", sorted(EFFECTS))
+def test_a_switched_off_effect_is_not_in_the_compiled_program(effect):
+    # The effects select the traced program: without one, the right-hand side
+    # has fewer operations (a term multiplied by zero would have as many).
+    grid = FDGrid(16, "periodic")
+    X = np.zeros((2, 16))
+
+    def size(effects):
+        problem = solver_for(grid, PARAMS, effects).problem
+        return len(jax.make_jaxpr(tendencies)(0.0, X, problem).eqns)
+
+    assert size(set(EFFECTS) - {effect}) < size(EFFECTS)
 
 
 def test_effect_combinations_cover_every_switch():

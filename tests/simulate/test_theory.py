@@ -12,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.grids import FDGrid, SpectralGrid
-from simulate.rhs import RightHandSide
-from simulate.run import run
+from scipy.linalg import expm
+
+from simulate.engine.grids import FDGrid, SpectralGrid
+from simulate.engine.integrate import METHODS
+from simulate.run import build_solver, run
 from simulate.scene import load_scene
-from simulate.stepper import TABLEAUX, integrate
-from simulate.terms import assemble
+from simulate.solver import solver_for
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
 
@@ -33,12 +34,12 @@ def prony(x: np.ndarray, dt: float) -> np.ndarray:
 
 
 def mode_run(grid, L, mode, periods=1.5, rtol=1e-10):
-    rhs = RightHandSide(assemble(P), grid)
+    solver = solver_for(grid, P)
     z = grid.nodes(np.array([L]))
     eps = 1e-6 * np.cos(2 * np.pi * mode * z / L)
     y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
     ts = np.linspace(0, periods * T, 121)
-    res = integrate(rhs, y0, ts, length=lambda t: np.full((len(t), 1), L), rtol=rtol, atol=1e-15)
+    res = solver.integrate(y0, ts, L=L, rtol=rtol, atol=1e-30)
     e = np.sqrt(res.y[0, :, 0]) - 1
     return prony(np.fft.rfft(e, axis=-1)[:, mode], ts[1] - ts[0])
 
@@ -69,22 +70,21 @@ def test_stepper_orders():
     # Fixed steps on a single growing mode: fitted slopes of error against dt.
     L = LAM
     grid = SpectralGrid(16, rtol=1e-14)
-    rhs = RightHandSide(assemble(P), grid)
+    solver = solver_for(grid, P)
     z = grid.nodes(np.array([L]))
     eps = 1e-2 * np.cos(2 * np.pi * z / L)
     y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
     ts = np.array([0.0, 2 * T])
-    length = lambda t: np.full((len(t), 1), L)  # noqa: E731
-    ref = integrate(rhs, y0, ts, length=length, rtol=1e-13, atol=1e-16).y[0, -1]
-    for name in TABLEAUX:
+    ref = solver.integrate(y0, ts, L=L, rtol=1e-12, atol=1e-16).y[0, -1]
+    for name, method in METHODS.items():
         errs = []
         dts = [2 * T / 64, 2 * T / 96, 2 * T / 128]
         for dt in dts:
-            y = integrate(rhs, y0, ts, length=length, method=name, dt=dt).y[0, -1]
+            y = solver.integrate(y0, ts, L=L, method=name, dt=dt).y[0, -1]
             errs.append(np.abs(y - ref).max())
         slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
-        # measured: 4.6 (dopri5, still rising towards 5) and 2.9 (bs32)
-        assert abs(slope - TABLEAUX[name].order) < 0.6, (name, slope, errs)
+        # measured: 4.6 (dopri5, still rising towards 5), 5.0 (tsit5) and 2.9 (bs32)
+        assert abs(slope - method.q) < 0.6, (name, slope, errs)
 
 
 def test_spectral_converges_exponentially_and_fd_at_second_order():
@@ -92,19 +92,12 @@ def test_spectral_converges_exponentially_and_fd_at_second_order():
     L = LAM
 
     def final(grid):
-        rhs = RightHandSide(assemble(P), grid)
+        solver = solver_for(grid, P)
         z = grid.nodes(np.array([L]))
         x = 2 * np.pi * z / L
         eps = 0.05 * np.cos(x) + 0.02 * np.sin(2 * x)
         y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
-        y = integrate(
-            rhs,
-            y0,
-            np.array([0, 0.3 * T]),
-            length=lambda t: np.full((len(t), 1), L),
-            rtol=1e-11,
-            atol=1e-14,
-        ).y[0, -1]
+        y = solver.integrate(y0, np.array([0, 0.3 * T]), L=L, rtol=1e-11, atol=1e-14).y[0, -1]
         return np.fft.rfft(y[0])[:8] / grid.size
 
     ref = final(SpectralGrid(128, rtol=1e-14))
@@ -114,6 +107,42 @@ def test_spectral_converges_exponentially_and_fd_at_second_order():
     fd = [np.abs(final(FDGrid(n, "periodic")) - ref).max() for n in (32, 64, 128)]
     slopes = -np.diff(np.log(fd)) / np.log(2)
     assert np.all((slopes > 1.8) & (slopes < 2.3)), (fd, slopes)
+
+
+@pytest.mark.parametrize("method", ["spectral", "fd"])
+@pytest.mark.parametrize("amplitude", [1e-6, 1e-9])
+def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, amplitude):
+    """The error control scales with the perturbation: at the scenes' default
+    tolerances a mode of amplitude 1e-6 or 1e-9 comes out as the linear solution
+    ``exp(J t) X0`` of the discretised system (J, the right-hand side's Jacobian
+    at the uniform state, by autodiff) to 1e-3 after 10 periods (measured:
+    ~5e-5 at rtol 1e-5).  The numpy engine, whose control was relative to
+    A = (a/a*)^2 ~ 1, had 64 % (1e-6) and 2000x (1e-9) errors here."""
+    sc = load_scene(
+        "mode",
+        [f'numerics.method="{method}"', f"initial.amplitude={amplitude}", "run.periods=10"]
+        + ["numerics.rtol=1e-5", "numerics.atol=1e-16"],  # the defaults, over the file's
+    )
+    r = run(sc)
+    grid, solver = build_solver(sc)
+    L = sc.tube.length_m
+    J = solver.jacobian(np.ones((2, grid.size)), L)
+    A0 = (1 + r.eps[0]) ** 2
+    X0 = np.concatenate([A0 - 1, r.c[0] * A0 - 1])
+    # the periodic grid's operators are circulant: mode 1 (cos, sin of A and g) is
+    # an invariant subspace, and exp(J t) is taken there (the whole J holds fast
+    # decaying modes whose exponential overflows in scaling and squaring)
+    x = 2 * np.pi * grid.nodes(np.array([L]))[0] / L
+    zero = np.zeros_like(x)
+    B = np.stack([np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]] + [
+        np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]], axis=1)
+    Bp = np.linalg.pinv(B)
+    assert np.abs(J @ B - B @ (Bp @ J @ B)).max() < 1e-9 * np.abs(J @ B).max()
+    X = B @ (expm(Bp @ J @ B * r.t[-1]) @ (Bp @ X0))
+    u = X[: grid.size]
+    eps_linear = u / (1 + np.sqrt(1 + u))
+    err = np.linalg.norm(r.eps[-1] - eps_linear) / np.linalg.norm(eps_linear)
+    assert err < 1e-3, err
 
 
 @pytest.mark.parametrize("method", ["spectral", "fd"])

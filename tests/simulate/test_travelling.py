@@ -21,7 +21,6 @@ from simulate.jacobian import complex_step_jacobian, jacobian, length_derivative
 from simulate.moving_frame import linear_travelling_mode, moving_frame_jacobian
 from simulate.run import build_solver
 from simulate.scene import load_scene
-from simulate.stepper import integrate
 from simulate.travelling import Wave, newton, shift, stability, start_from_simulation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -48,8 +47,8 @@ def smooth_state(disc):
 
 
 def test_dense_tendency_is_the_solvers_right_hand_side():
-    grid, rhs = build_solver(SCENE, 48)
-    grid.rtol = 1e-14
+    _, rhs = build_solver(SCENE, 48)
+    rhs = rhs.with_grid(rtol=1e-14)
     disc = discretisation(SCENE, LAM, 48)
     Y = smooth_state(disc)
     F = tendency(disc, Y)
@@ -102,16 +101,10 @@ def test_newton_solution_is_a_wave_of_the_set_volume(wave):
 
 def test_newton_solution_is_a_travelling_wave(wave):
     """The solver started from the wave keeps its shape and moves at c."""
-    grid, rhs = build_solver(SCENE, wave.disc.n)
-    grid.rtol = 1e-13
+    _, solver = build_solver(SCENE, wave.disc.n)
     T = 0.5 * wave.period_s
-    res = integrate(
-        rhs,
-        wave.Y[None],
-        np.array([0.0, T]),
-        length=lambda t: np.full((len(t), 1), LAM),
-        rtol=1e-11,
-        atol=1e-13,
+    res = solver.with_grid(rtol=1e-13).integrate(
+        wave.Y[None], np.array([0.0, T]), L=LAM, rtol=1e-11, atol=1e-13
     )
     end = res.y[0, -1]
     moved = Wave(wave.disc, shift(wave, wave.c * T), wave.c).Y
