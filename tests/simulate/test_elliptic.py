@@ -2,7 +2,7 @@
 
 The spectral grid's stress solve is a preconditioned Chebyshev iteration whose
 iteration count is fixed in advance from eigenvalue bounds
-(:func:`simulate.elliptic.chebyshev`).  Those bounds must be true bounds, or the
+(:func:`simulate.engine.elliptic.chebyshev`).  Those bounds must be true bounds, or the
 iteration amplifies what lies outside them; so the tests check the bounds
 against the generalised eigenvalues of the dense operators, and the promised
 energy-norm accuracy against a dense solve, over random tubes.
@@ -10,16 +10,30 @@ energy-norm accuracy against a dense solve, over random tubes.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import eigh, solve
 
-from simulate.elliptic import chebyshev_iterations, solve_cyclic_spd, solve_tridiagonal
-from simulate.grids import SpectralGrid
+from simulate.engine.elliptic import chebyshev_iterations, solve_cyclic_spd, solve_tridiagonal
+from simulate.engine.grids import SpectralGrid
+from simulate.engine.jaxconfig import jax, jnp
 
 L = 0.0142  # m, the Fig 3 tube
+
+
+@jax.jit
+def _batch_solve(grid, c, m, f, L):
+    return jax.vmap(lambda ci, mi, fi: grid.solve_stress(ci, mi, fi, L))(c, m, f)
+
+
+def solve_stress(grid, c, m, f, L=L):
+    """The grid's stress solve for a batch ``(M, n)``: ``(s, iterations per member)``."""
+    s, its = _batch_solve(grid, jnp.asarray(c), jnp.asarray(m), jnp.asarray(f), float(L))
+    return np.asarray(s), np.asarray(its)
 
 
 def _coefficients(seed: int, n: int, members: int, deformation: float):
@@ -43,7 +57,8 @@ def _dense(grid: SpectralGrid, c: np.ndarray, m: np.ndarray, Ls: np.ndarray):
     eye = np.eye(n)
 
     def op(cc, mm):
-        return cc * eye - grid.grad(mm * grid.grad(eye, Ls), Ls)
+        Lf = float(np.asarray(Ls).ravel()[0])
+        return cc * eye - np.asarray(grid.grad(mm * np.asarray(grid.grad(eye, Lf)), Lf))
 
     # row i of op(eye) is the operator applied to the unit vector e_i: column i
     return op(c[None, :], m[None, :]).T, op(c.mean(), m.mean()).T
@@ -79,15 +94,15 @@ def test_the_bounds_hold_the_generalised_eigenvalues(seed, n, deformation, lengt
     members=st.integers(1, 4),
 )
 def test_the_solve_meets_its_energy_norm_tolerance(seed, n, deformation, rtol, members):
-    """|s - s_exact|_A <= rtol |s_exact|_A for every member of a batch, from a
-    poor first guess (the right-hand side itself).  The bound is nearly tight
+    """|s - s_exact|_A <= rtol |s_exact|_A for every member of a batch, from the
+    start the solve uses (the preconditioner's solution).  The bound is nearly tight
     (0.96 rtol was the worst of 4000 draws), and the dense reference, refined
     once, is good to about 1e-13: hence the 10 % allowance."""
     grid = SpectralGrid(n, rtol=rtol)
     Ls = np.full((members, 1), L)
     c, m, rng = _coefficients(seed, n, members, deformation)
     f = c * (1 + rng.normal(0, 0.1, (members, n)))
-    s = grid.solve_stress(c, m, f, Ls, guess=f)
+    s, _ = solve_stress(grid, c, m, f)
     for j in range(members):
         A, _ = _dense(grid, c[j], m[j], Ls[j : j + 1])
         exact = _dense_solve(A, f[j])
@@ -101,12 +116,13 @@ def _dense_solve(A, f):
     return x + solve(A, f - A @ x, assume_a="pos")
 
 
-def test_uniform_coefficients_take_one_iteration_and_are_exact():
+def test_uniform_coefficients_take_no_iteration_and_are_exact():
+    # the start (the preconditioner's solution) is then the answer
     grid = SpectralGrid(32, rtol=1e-12)
     c, m = np.full((1, 32), 2e-3), np.full((1, 32), 1.25e-6)
     f = np.cos(2 * np.pi * np.arange(32) / 32)[None] + 3.0
-    s = grid.solve_stress(c, m, f, np.array([[L]]), guess=np.zeros_like(f))
-    assert grid.iterations == 1
+    s, its = solve_stress(grid, c, m, f)
+    assert its.tolist() == [0]
     k = 2 * np.pi / L
     np.testing.assert_allclose(
         s[0], 3.0 / 2e-3 + (f[0] - 3.0) / (2e-3 + 1.25e-6 * k * k), rtol=1e-12
@@ -129,7 +145,7 @@ def test_tridiagonal_solves_against_dense(members):
     lo, up = rng.normal(size=(2, members, n))
     diag = 4 + rng.random((members, n))
     rhs = rng.normal(size=(members, n))
-    x = solve_tridiagonal(lo, diag, up, rhs)
+    x = np.asarray(jax.vmap(solve_tridiagonal)(lo, diag, up, rhs))
     for j in range(members):
         T = np.diag(diag[j]) + np.diag(lo[j, 1:], -1) + np.diag(up[j, :-1], 1)
         np.testing.assert_allclose(T @ x[j], rhs[j], atol=1e-12)
@@ -137,7 +153,7 @@ def test_tridiagonal_solves_against_dense(members):
     # symmetric positive definite cyclic: off[:, i] couples i and i+1 (mod n)
     off = -rng.random((members, n))
     spd = 2.5 + rng.random((members, n))
-    x = solve_cyclic_spd(spd, off, rhs)
+    x = np.asarray(jax.vmap(solve_cyclic_spd)(spd, off, rhs))
     for j in range(members):
         T = np.diag(spd[j])
         for i in range(n):
@@ -146,36 +162,29 @@ def test_tridiagonal_solves_against_dense(members):
 
 
 def test_the_solve_tolerance_is_small_against_the_integration_error(monkeypatch):
-    """The run's stress-solve tolerance (1e-5 of the step tolerance) moves
-    eps(10 T) by a small fraction of the time integration's own error.  Measured
-    here (n = 64, rtol 1e-6): 0.1 %; a solve 1000 times looser (1e-8) moves it by
-    7.8 % and fails the 2 % bound."""
+    """The run's stress-solve tolerance (1e-3 of the step tolerance, relative to
+    the deviation from the uniform stress) moves eps(10 T) by a small fraction of
+    the time integration's own error.  Measured (n = 64, rtol 1e-5): 0.03 %; a
+    solve as loose as the step tolerance moves it by 4 %, and fails the 2 % bound."""
     import simulate.run as R
+    import simulate.solver as S
     from simulate.scene import load_scene
 
     def eps_end(rtol):
         scene = load_scene(
             "fig3",
-            [
-                "run.periods=10",
-                "numerics.n=64",
-                "initial.noise_modes=16",
-                f"numerics.rtol={rtol}",
-                f"numerics.atol={rtol * 1e-3}",
-            ],
+            ["run.periods=10", "numerics.n=64", "initial.noise_modes=16", f"numerics.rtol={rtol}"],
         )
         return R.run(scene).eps[-1]
 
-    loose, reference = eps_end(1e-6), eps_end(1e-10)
-    default = R.SOLVERS["spectral"]
+    loose, reference = eps_end(1e-5), eps_end(1e-10)
+    default = S.SOLVERS["spectral"]
 
     def exact_solves(scene, n, k_cut):
-        grid = default(scene, n, k_cut)
-        grid.rtol = 1e-15
-        return grid
+        return dataclasses.replace(default(scene, n, k_cut), rtol=1e-15)
 
-    monkeypatch.setitem(R.SOLVERS, "spectral", exact_solves)
-    tight_solve = eps_end(1e-6)
+    monkeypatch.setitem(S.SOLVERS, "spectral", exact_solves)
+    tight_solve = eps_end(1e-5)
     integration = np.linalg.norm(loose - reference)
     assert np.linalg.norm(loose - tight_solve) < 0.02 * integration
 
@@ -189,11 +198,10 @@ def test_a_member_far_outside_a_tube_gets_nan_and_does_not_hold_up_the_batch():
     c, m, rng = _coefficients(3, n, 2, 0.1)
     m[1, 5] *= 1e-8
     f = c * (1 + rng.normal(0, 0.1, (2, n)))
-    Ls = np.full((2, 1), L)
-    s = grid.solve_stress(c, m, f, Ls, guess=f)
+    s, its = solve_stress(grid, c, m, f)
     assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
-    assert grid.iterations < 60
-    A, _ = _dense(grid, c[0], m[0], Ls[:1])
+    assert its[1] == 0 and its[0] < 60
+    A, _ = _dense(grid, c[0], m[0], L)
     exact = _dense_solve(A, f[0])
     e = s[0] - exact
     assert np.sqrt(e @ A @ e) <= 1.1e-10 * np.sqrt(exact @ A @ exact)
@@ -211,29 +219,25 @@ def test_a_non_physical_member_gets_nan_not_a_wrong_answer(bad):
         m[1, 3] = -m[1, 3]
     else:
         f[1, 3] = np.nan
-    s = grid.solve_stress(c, m, f, np.full((2, 1), L), guess=f)
+    s, _ = solve_stress(grid, c, m, f)
     assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
 
 
-def test_a_failed_solve_does_not_poison_the_next_one():
-    """The right-hand side keeps the last stress as the next first guess; a member
-    whose solve failed (NaN) restarts from its pointwise stress instead."""
-    from simulate.rhs import RightHandSide
-    from simulate.terms import assemble
+def test_a_failed_member_does_not_change_another_in_its_batch():
+    """Under vmap the members share every loop: a member whose state is far outside
+    a tube (NaN tendencies) leaves its neighbour's tendencies bitwise as alone."""
+    from simulate.solver import solver_for
     from stability.parameters import Parameters
 
     n = 32
-    rhs = RightHandSide(assemble(Parameters()), SpectralGrid(n, rtol=1e-10))
+    solver = solver_for(SpectralGrid(n, rtol=1e-10), Parameters())
     z = np.arange(n) / n
     healthy = 1 + 0.05 * np.sin(2 * np.pi * z)
     collapsed = healthy.copy()
     collapsed[5] = 0.12  # a radius of 0.12 a*: far outside the solve's bounds
     y = np.stack([np.stack([a * a, a * a]) for a in (healthy, collapsed)])
     Ls = np.full((2, 1), L)
-    first = rhs(np.zeros(2), y, Ls)
-    assert np.isnan(first[1]).all() and np.isfinite(first[0]).all()
-    y[1] = y[0]
-    again = rhs(np.zeros(2), y, Ls)
-    assert np.isfinite(again).all()
-    # both solved to the solve's tolerance, from different first guesses (1.2e-6 apart)
-    np.testing.assert_allclose(again[1], again[0], rtol=0, atol=1e-5 * np.abs(again[0]).max())
+    both = solver(np.zeros(2), y, Ls)
+    alone = solver(np.zeros(1), y[:1], Ls[:1])
+    assert np.isnan(both[1]).all()
+    np.testing.assert_array_equal(both[0], alone[0])
