@@ -3,13 +3,17 @@ r"""Ensembles: many independent runs of one scene, stored as they finish.
 ::
 
     simulate ensemble SCENE --seeds N [--first-seed S] -o DIR [--set SECTION.KEY=VALUE ...]
-                            [--workers W | --scheduler ADDRESS] [--members M] [--quiet]
+                            [--workers W | --scheduler ADDRESS] [--members M]
+                            [--store all|last:K|summary] [--quiet]
 
 runs ``SCENE`` with ``initial.seed`` = S, ..., S+N-1.  The runs go to local
 processes (``W``, default all cores; ``0`` runs them one after another in this
 process, for debugging), or with ``--scheduler tcp://HOST:PORT`` to an existing
 dask.distributed cluster (``pip install 'active-tube[dask]'``); the workers
-send each result back, so the cluster needs no shared file system.
+send each result back, so the cluster needs no shared file system, and only
+this command writes ``DIR``.  Local workers end when the command does, however
+it ends (:mod:`simulate.pool`); one whose process dies under it has its runs
+tried again, up to three times in all, as dask does.
 
 Runs are integrated ``M`` at a time as one array (:func:`simulate.run.run_many`;
 default: the seeds spread evenly over the workers, at most 32 per batch), which
@@ -22,12 +26,16 @@ batch's worst member).  ``--members 1`` runs each alone.
 ``DIR`` receives, as each batch finishes:
 
 * ``seed-00042.npz``: :meth:`simulate.run.RunResult.save` (arrays, and in
-  ``meta`` the run's full scene and seed); a run that failed writes what it
-  had computed;
-* ``index.json``, rewritten atomically after every run::
+  ``meta`` the run's full scene and seed) of the frames ``--store`` keeps
+  (:class:`~simulate.store.Storage`): ``all``, the ``last:K`` linear periods
+  (the command's default ``last:10``, the window of the summary), or none
+  (``summary``: the index entry only); a run that failed writes what it had
+  computed, trimmed the same way;
+* ``index.json``, rewritten atomically after every batch::
 
       {"kind": "ensemble", "source": ..., "scene": {...}, "overrides": [...],
        "vary": {}, "runs": [{"run": "seed-00042", "file": "seed-00042.npz",
+       "bytes": 301234, "sha256": "...", "stored": "last:10",
        "seed": 42, "values": {}, "status": "ok" | "failed", "message": "...",
        "wall_s": 1.2, "summary": {...}}, ...]}
 
@@ -35,12 +43,18 @@ batch's worst member).  ``--members 1`` runs each alone.
 
   ``scene`` is :meth:`~simulate.scene.Scene.to_dict` without ``initial.seed``
   (each run's seed is in its entry), ``summary`` the keys of
-  ``simulate run --json`` (null when the run raised before it had a result,
-  ``file`` null when nothing was written).
+  ``simulate run --json``, always from the whole run (null when the run
+  raised before it had a result; ``file``, ``bytes`` and ``sha256`` absent or
+  null when nothing was written);
+* ``.lock``, held (``flock``) by the command writing ``DIR``: a second
+  command on the same ``DIR`` is refused.
 
-Rerunning the same command skips the runs that are ``ok`` in the index and whose
-file exists, and runs the rest, so an interrupted ensemble loses only the
-batches in flight; a
+Every file is written to a ``.part`` beside it, synced and renamed, so a kill
+at any moment leaves no half file under a run's name.  Rerunning the same
+command skips the runs that are ``ok`` in the index, stored at least what
+``--store`` asks, and whose file has the recorded size and SHA-256; it runs
+the rest, reporting (one line each) an ``ok`` run whose file is missing or
+corrupt, so an interrupted ensemble loses only the batches in flight.  A
 ``DIR`` whose index holds another scene (or another sweep grid) is refused.  A
 failed run, or one that raises anything at all, is recorded with a one-line
 message and does not stop the others.
@@ -49,8 +63,11 @@ message and does not stop the others.
 :class:`~simulate.jobs.Batch` of :class:`~simulate.jobs.Job`\ s, each a set of
 overrides and a seed, run by :func:`~simulate.jobs.run_batch`.
 
-Exit status: 0 if every run is ok, 1 if any failed, 2 for bad input (scene,
-``N < 1``, ``DIR`` a file, a foreign index, no dask, an unreachable scheduler).
+Exit status: 0 if every run is ok; 1 if any failed, or if writing ``DIR``
+failed once runs had started (one line; what was stored stays indexed, and
+the same command continues); 2 for bad input (scene, ``N < 1``, ``--store``,
+``DIR`` a file or not writable, a foreign index, ``DIR`` in use by another
+command, no dask, an unreachable scheduler).
 """
 
 from __future__ import annotations
@@ -64,7 +81,7 @@ import numpy as np
 
 from .jobs import Batch, Job, override_keys, run_batch, scene_base
 from .scene import Scene, SceneError
-from .store import INDEX, EnsembleError, one_line
+from .store import INDEX, EnsembleError, Storage, StoreFailed, one_line
 
 __all__ = [
     "INDEX",
@@ -80,7 +97,14 @@ __all__ = [
     "run_ensemble",
     "scene_base",
     "seeds_of",
+    "COMMAND_STORE",
 ]
+
+#: What ``simulate ensemble`` and ``simulate sweep`` store by default: the last
+#: ten periods, the window of every summary observable (wave size, period,
+#: flows, pattern class) and of the figures' kymographs, at 1/20 of the disk
+#: of a 200-period run.  The Python functions default to all frames.
+COMMAND_STORE = "last:10"
 
 
 def run_ensemble(
@@ -92,6 +116,7 @@ def run_ensemble(
     workers: int | None = None,
     scheduler: str | None = None,
     members: int | None = None,
+    store: Storage | str = "all",
     progress: bool = True,
 ) -> list[dict]:
     """Run ``scene`` once per seed into ``out_dir``; see the module docstring.
@@ -104,8 +129,9 @@ def run_ensemble(
         The values of ``initial.seed``, distinct and >= 0.
     overrides
         ``section.key=VALUE`` items applied to the scene (recorded in the index).
-    workers, scheduler, members, progress
-        Where and how the runs go: see :func:`simulate.jobs.run_batch`.
+    workers, scheduler, members, store, progress
+        Where and how the runs go, and what they keep: see
+        :func:`simulate.jobs.run_batch`.
 
     Returns
     -------
@@ -114,7 +140,13 @@ def run_ensemble(
     """
     batch = ensemble_batch(scene, seeds, overrides)
     return run_batch(
-        batch, out_dir, workers=workers, scheduler=scheduler, members=members, progress=progress
+        batch,
+        out_dir,
+        workers=workers,
+        scheduler=scheduler,
+        members=members,
+        store=store,
+        progress=progress,
     )
 
 
@@ -169,6 +201,13 @@ def add_batch_arguments(parser: argparse.ArgumentParser, *, seeds_required: bool
         help="runs integrated together as one array (default: the runs spread evenly "
         "over the workers, at most 32 at a time; 1: each run alone)",
     )
+    parser.add_argument(
+        "--store",
+        default=COMMAND_STORE,
+        metavar="all|last:K|summary",
+        help="what each run's file keeps: every frame, the frames of the last K periods, "
+        f"or none (the summary in {INDEX} only); default {COMMAND_STORE}",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -193,11 +232,16 @@ def run_command(args: argparse.Namespace, batch: Callable[[], Batch]) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             members=args.members,
+            store=args.store,
             progress=not args.quiet,
+            log=lambda line: print(f"{prog}: {line}", file=sys.stderr),
         )
     except (EnsembleError, SceneError, OSError) as exc:
         print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except StoreFailed as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; rerun the same command to complete the runs", file=sys.stderr)
         return 130

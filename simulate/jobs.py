@@ -13,30 +13,45 @@ tolerance, and the cost per run falls because the Python overhead of a step is
 paid once for all members.  A batch whose start fails (say one member's
 initial state is invalid) is rerun one member at a time, so that each failure
 is recorded against its own run.
+
+Only the command writes the output directory, holding its lock
+(:func:`simulate.store.exclusive`): workers send their results back
+(:mod:`simulate.pool`).  On resume a run counts as done only if its entry is
+``ok``, it stored at least what is asked now (:class:`~simulate.store.Storage`)
+and its file has the recorded size and checksum; any other run is made again,
+and an ``ok`` run made again is reported with the reason.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
-import time
+import sys
 import tomllib
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .run import RunFailed, batch_key, run, run_many
+from . import pool
+from .run import batch_key
 from .scene import Scene, SceneError, load_scene, scene_from_dict
 from .store import (
+    INDEX,
     EnsembleError,
+    Storage,
+    StoreFailed,
+    check_file,
+    exclusive,
+    file_record,
     one_line,
     plain,
     read_index,
     recorded_scene,
+    remove_parts,
+    stored_as,
     write_atomic,
     write_index,
 )
+from .task import execute, failure
 
 __all__ = ["Batch", "Job", "run_batch", "scene_base"]
 
@@ -108,9 +123,11 @@ def run_batch(
     workers: int | None = None,
     scheduler: str | None = None,
     members: int | None = None,
+    store: Storage | str = "all",
     progress: bool = True,
+    log: Callable[[str], None] | None = None,
 ) -> list[dict]:
-    """Run the jobs of ``batch`` not yet ``ok`` in ``out_dir``, storing each as it ends.
+    """Run the jobs of ``batch`` not yet done in ``out_dir``, storing each as it ends.
 
     Parameters
     ----------
@@ -122,6 +139,14 @@ def run_batch(
         Runs integrated together as one array (jobs that differ only in
         ``[initial]``); default: the pending runs of a group spread evenly over
         the workers, at most :data:`MAX_MEMBERS` per batch.  1 runs each alone.
+    store
+        What each run's file keeps (:class:`~simulate.store.Storage`: ``"all"``
+        frames, the ``"last:K"`` periods, or the ``"summary"`` in the index
+        only).  The default keeps all: the settling analyses of the Fig 3 and
+        Fig 5 scripts read every frame.
+    log
+        Where the one-line notices go (a done run whose file is missing or
+        corrupt and is made again); default: standard error.
 
     Returns the index entries of ``batch.jobs``, in their order.
 
@@ -129,51 +154,85 @@ def run_batch(
     ------
     EnsembleError, SceneError
         For bad input, before anything runs.
+    OSError
+        If the directory cannot be made or its index written (before anything runs).
+    StoreFailed
+        If writing fails once runs have started (what was stored stays indexed).
     """
+    storage = Storage.parse(store)
     _validate(batch, workers, scheduler, members)
-    scene = recorded_scene(batch.scene())
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise EnsembleError(f"-o {out}: is a file, not a directory")
-    vary = plain(dict(batch.vary))
-    entries = read_index(out, batch.kind, scene, vary)
-    client = _dask_client(scheduler) if scheduler is not None else None
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        if client is not None:
-            client.close()
-        raise
     header = {
         "kind": batch.kind,
         "source": batch.source,
-        "scene": scene,
+        "scene": recorded_scene(batch.scene()),
         "overrides": list(batch.overrides),
-        "vary": vary,
+        "vary": plain(dict(batch.vary)),
     }
-
-    jobs = batch.jobs
-    pending = [j for j in jobs if not _is_done(entries.get(j.run), j, out)]
-    write_index(out, header, entries)
-    if workers is None:
-        workers = os.cpu_count() or 1
-    chunks = _chunks(batch, pending, members, workers if client is None else 8)
-    tasks = [(batch.base, batch.source, [batch.job_overrides(j) for j in c]) for c in chunks]
-    outcomes = _on_dask(client, tasks) if client is not None else _locally(tasks, workers)
-    bar = _bar(len(jobs), len(jobs) - len(pending), Path(batch.source).stem, progress)
-    failed = 0
+    client = pool.dask_client(scheduler) if scheduler is not None else None
     try:
-        for c, outcome in outcomes:
-            _store(out, header, entries, chunks[c], outcome)
-            failed += sum(entry["status"] != "ok" for entry, _ in outcome)
-            bar.set_postfix(failed=failed, refresh=False)
-            bar.update(len(chunks[c]))
+        out.mkdir(parents=True, exist_ok=True)
+        with exclusive(out):
+            entries, pending = _resume(batch, out, header, storage, log or _stderr)
+            if workers is None:
+                workers = os.cpu_count() or 1
+            chunks = _chunks(batch, pending, members, workers if client is None else 8)
+            tasks = [
+                (batch.base, batch.source, [batch.job_overrides(j) for j in c], storage)
+                for c in chunks
+            ]
+            if client is not None:
+                outcomes = pool.on_dask(client, execute, tasks)
+            elif workers == 0:
+                outcomes = ((i, execute(*task)) for i, task in enumerate(tasks))
+            else:
+                outcomes = pool.local(execute, tasks, workers)
+            total = len(batch.jobs)
+            bar = _bar(total, total - len(pending), Path(batch.source).stem, progress)
+            failed = 0
+            try:
+                for c, value in outcomes:
+                    outcome = _outcome(value, len(chunks[c]))
+                    _store(out, header, entries, chunks[c], outcome, storage)
+                    failed += sum(entry["status"] != "ok" for entry, _ in outcome)
+                    bar.set_postfix(failed=failed, refresh=False)
+                    bar.update(len(chunks[c]))
+            finally:
+                outcomes.close()  # on an interruption or a failed write: stop what runs
+                bar.close()
     finally:
-        outcomes.close()  # on an interruption: cancel what has not started
-        bar.close()
         if client is not None:
             client.close()
-    return [entries[j.run] for j in jobs]
+    return [entries[j.run] for j in batch.jobs]
+
+
+def _resume(
+    batch: Batch, out: Path, header: dict, storage: Storage, log: Callable[[str], None]
+) -> tuple[dict[str, dict], list[Job]]:
+    """The index entries of ``out`` (checked against ``header``) and the jobs to run.
+
+    With the lock held: removes the ``.part`` files a killed writer left, drops
+    from the index (and reports) each ``ok`` run that has to be made again, and
+    rewrites the index, which also proves the directory writable.
+    """
+    entries = read_index(out, batch.kind, header["scene"], header["vary"])
+    remove_parts(out)
+    pending, redo = [], []
+    for job in batch.jobs:
+        done, why = _check_done(entries.get(job.run), job, out, storage)
+        if not done:
+            pending.append(job)
+        if why is not None:
+            redo.append(f"{job.run}: {why}; running it again")
+            del entries[job.run]  # the index lists only runs that are done or failed
+    for line in redo[:10]:
+        log(line)
+    if len(redo) > 10:
+        log(f"... and {len(redo) - 10} more runs to make again")
+    write_index(out, header, entries)
+    return entries, pending
 
 
 #: The largest batch the default ``members`` makes: beyond it the per-run cost
@@ -197,21 +256,76 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
     return out
 
 
-def _store(out: Path, header: dict, entries: dict, chunk: list[Job], outcome: list) -> None:
-    """Write the files of a finished chunk and its index entries."""
-    for job, (entry, data) in zip(chunk, outcome, strict=True):
-        name = None
-        if data is not None:
-            name = f"{job.run}.npz"
-            write_atomic(out / name, data)
-        entries[job.run] = {
-            "run": job.run,
-            "file": name,
-            "seed": job.seed,
-            "values": plain(dict(job.values)),
-            **entry,
-        }
-    write_index(out, header, entries)
+def _store(
+    out: Path, header: dict, entries: dict, chunk: list[Job], outcome: list, storage: Storage
+) -> None:
+    """Write the files of a finished chunk, then its index entries.
+
+    Raises
+    ------
+    StoreFailed
+        If a write fails: the runs of the chunk written so far are indexed if
+        the disk still takes the index, so a rerun makes only the others.
+    """
+    stored = False
+    try:
+        for job, (entry, data) in zip(chunk, outcome, strict=True):
+            name, record = None, {}
+            if data is not None:
+                name = f"{job.run}.npz"
+                write_atomic(out / name, data)
+                record = file_record(data)
+            entries[job.run] = {
+                "run": job.run,
+                "file": name,
+                **record,
+                "stored": str(storage),
+                "seed": job.seed,
+                "values": plain(dict(job.values)),
+                **entry,
+            }
+            stored = True
+        write_index(out, header, entries)
+    except OSError as exc:
+        if stored:
+            try:
+                write_index(out, header, entries)
+            except OSError:
+                pass
+        raise StoreFailed(
+            f"writing into {out} failed ({one_line(exc)}); the runs stored before are "
+            f"kept in {out / INDEX}; rerun the same command to complete the others"
+        ) from None
+
+
+def _check_done(entry: dict | None, job: Job, out: Path, storage: Storage):
+    """``(done, why)``: whether ``entry`` of the index is ``job`` done as
+    ``storage`` asks, and if it was ``ok`` but is not done, why not."""
+    if (
+        entry is None
+        or entry.get("status") != "ok"
+        or entry.get("seed") != job.seed
+        or entry.get("values") != plain(dict(job.values))
+    ):
+        return False, None
+    stored = stored_as(entry)
+    if not stored.covers(storage):
+        return False, f"it stored {stored}, --store {storage} asks for more"
+    if entry.get("file") is None:
+        if stored.keep == "summary" and entry.get("summary"):
+            return True, None
+        return False, "its entry names no file"
+    path = out / entry["file"]
+    problem = check_file(path, entry)
+    if problem is not None:
+        return False, f"{entry['file']} is {problem}"
+    if "sha256" not in entry:  # made before checksums: record them now
+        entry |= file_record(path.read_bytes())
+    return True, None
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
 
 
 def _validate(
@@ -241,138 +355,12 @@ def _validate(
             checked.add(job.overrides)
 
 
-def _is_done(entry: dict | None, job: Job, out: Path) -> bool:
-    """Whether ``entry`` of the index is ``job``, ok, with its file in place."""
-    return (
-        entry is not None
-        and entry.get("status") == "ok"
-        and entry.get("seed") == job.seed
-        and entry.get("values") == plain(dict(job.values))
-        and entry.get("file") is not None
-        and (out / entry["file"]).is_file()
-    )
-
-
-def _execute(
-    base: Mapping, source: str, overrides: Sequence[Sequence[str]]
-) -> list[tuple[dict, bytes | None]]:
-    """Run the scenes of one chunk together (in a worker): per run, its entry
-    fields and its ``.npz`` bytes.
-
-    Never raises: any exception becomes a ``failed`` entry with its one-line
-    text.  If the batch as a whole raises (before or while integrating), its
-    runs are made one at a time, so each error lands on its own run.
-    """
-    if len(overrides) > 1:
-        start = time.perf_counter()
-        try:
-            scenes = [scene_from_dict(base, source, overrides=o) for o in overrides]
-            results = run_many(scenes)
-        except Exception:
-            return [_execute(base, source, [o])[0] for o in overrides]
-        share = (time.perf_counter() - start) / len(scenes)
-        return [_entry(r, r.status, r.message, share) for r in results]
-    start = time.perf_counter()
-    try:
-        scene = scene_from_dict(base, source, overrides=overrides[0])
-        try:
-            result, status, message = run(scene), "ok", ""
-        except RunFailed as exc:
-            result, status, message = exc.result, "failed", one_line(exc)
-        return [_entry(result, status, message, time.perf_counter() - start)]
-    except Exception as exc:
-        return [(_failure(exc, time.perf_counter() - start), None)]
-
-
-def _entry(result, status: str, message: str, wall: float) -> tuple[dict, bytes | None]:
-    """A run's index fields (``wall_s``: its share of its batch's time) and file."""
-    with tempfile.TemporaryDirectory() as tmp:
-        data = result.save(Path(tmp) / "run.npz").read_bytes()
-    try:
-        summary = plain(result.summary())
-    except Exception:  # a partial result too short to summarise
-        summary = None
-    message = one_line(message) if message else message
-    return {"status": status, "message": message, "wall_s": wall, "summary": summary}, data
-
-
-def _failure(exc: BaseException, wall: float = 0.0) -> dict:
-    text = one_line(exc)
-    message = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-    return {"status": "failed", "message": message, "wall_s": wall, "summary": None}
-
-
-def _outcome(future, size: int) -> list[tuple[dict, bytes | None]]:
-    try:
-        return future.result()
-    except Exception as exc:  # the worker died, or the cluster lost the task
-        return [(_failure(exc), None)] * size
-
-
-def _locally(
-    tasks: list[tuple], workers: int
-) -> Iterator[tuple[int, list[tuple[dict, bytes | None]]]]:
-    if not tasks:
-        return
-    if workers == 0:
-        for i, task in enumerate(tasks):
-            yield i, _execute(*task)
-        return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
-    finished = False
-    try:
-        futures = {pool.submit(_execute, *task): i for i, task in enumerate(tasks)}
-        for future in as_completed(futures):
-            i = futures[future]
-            yield i, _outcome(future, len(tasks[i][2]))
-        finished = True
-    finally:
-        if finished:
-            pool.shutdown()
-        else:  # interrupted: do not wait for the running runs (nor start queued ones)
-            _abandon(pool)
-
-
-def _abandon(pool: ProcessPoolExecutor) -> None:
-    """Shut ``pool`` down at once, its running work lost."""
-    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
-        pool.terminate_workers()
-        return
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-
-
-def _dask_client(address: str):
-    try:
-        from distributed import Client
-    except ImportError:
-        raise EnsembleError(
-            "--scheduler needs dask.distributed, which is not installed: "
-            "pip install 'active-tube[dask]'"
-        ) from None
-    try:
-        return Client(address, timeout="10s", set_as_default=False)
-    except Exception as exc:
-        raise EnsembleError(
-            f"cannot reach the dask scheduler at {address}: {one_line(exc)}"
-        ) from None
-
-
-def _on_dask(client, tasks: list[tuple]) -> Iterator[tuple[int, list[tuple[dict, bytes | None]]]]:
-    from distributed import as_completed as dask_completed
-
-    if not tasks:
-        return
-    futures = [client.submit(_execute, *task, pure=False) for task in tasks]
-    where = {f.key: i for i, f in enumerate(futures)}
-    try:
-        for future in dask_completed(futures, loop=client.loop):
-            i = where[future.key]
-            yield i, _outcome(future, len(tasks[i][2]))
-    finally:
-        client.cancel(futures)
+def _outcome(value: object, size: int) -> list[tuple[dict, bytes | None]]:
+    """A chunk's outcome from what its task gave: its runs, or the exception
+    that lost them all (a worker died, the cluster lost the task)."""
+    if isinstance(value, BaseException):
+        return [(failure(value), None)] * size
+    return value
 
 
 def override_keys(overrides: Iterable[str]) -> set[str]:

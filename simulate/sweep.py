@@ -4,7 +4,8 @@
 
     simulate sweep SCENE --vary SECTION.KEY=START:STOP:COUNT [--vary SECTION.KEY=V1,V2,...]
                          [--seeds N [--first-seed S]] -o DIR [--set SECTION.KEY=VALUE ...]
-                         [--workers W | --scheduler ADDRESS] [--quiet]
+                         [--workers W | --scheduler ADDRESS] [--members M]
+                         [--store all|last:K|summary] [--quiet]
 
 ``START:STOP:COUNT`` is ``numpy.linspace(START, STOP, COUNT)`` (integers when
 START and STOP are integers and every value is one); ``V1,V2,...`` is an
@@ -46,6 +47,7 @@ from .ensemble import (  # the shared command-line parts
     seeds_of,
 )
 from .scene import Scene, load_scene
+from .store import Storage
 
 __all__ = ["configure", "main", "parse_vary", "run_sweep", "sweep_batch"]
 
@@ -145,13 +147,20 @@ def run_sweep(
     workers: int | None = None,
     scheduler: str | None = None,
     members: int | None = None,
+    store: Storage | str = "all",
     progress: bool = True,
 ) -> list[dict]:
     """Run a sweep into ``out_dir`` (see :func:`sweep_batch` and
     :func:`simulate.ensemble.run_ensemble`); returns the index entries."""
     batch = sweep_batch(scene, vary, seeds=seeds, overrides=overrides)
     return run_batch(
-        batch, out_dir, workers=workers, scheduler=scheduler, members=members, progress=progress
+        batch,
+        out_dir,
+        workers=workers,
+        scheduler=scheduler,
+        members=members,
+        store=store,
+        progress=progress,
     )
 
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from simulate import jobs
+from simulate import task
 from simulate.ensemble import EnsembleError, run_ensemble
 from simulate.run import run
 from simulate.scene import load_scene
@@ -64,7 +64,8 @@ def test_ensemble_stores_every_run_with_its_seed_scene_and_summary(tmp_path):
         assert m["seed"] == e["summary"]["seed"] == e["seed"]
         full = load_scene("mode", [*SHORT, f"initial.seed={e['seed']}"]).to_dict()
         assert m["scene"] == plain(full)
-    assert sorted(p.name for p in out.iterdir()) == ["index.json"] + [e["file"] for e in entries]
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [".lock", "index.json"] + [e["file"] for e in entries]  # .lock: the writer's
 
 
 def test_the_same_seed_gives_the_same_result(tmp_path):
@@ -171,8 +172,8 @@ def test_an_unexpected_exception_fails_that_run_only(tmp_path, monkeypatch):
             flaky(scene)
         raise AssertionError("not reached")
 
-    monkeypatch.setattr(jobs, "run", flaky)
-    monkeypatch.setattr(jobs, "run_many", flaky_many)
+    monkeypatch.setattr(task, "run", flaky)
+    monkeypatch.setattr(task, "run_many", flaky_many)
     entries = run_ensemble("mode", range(3), tmp_path, overrides=SHORT, workers=0, progress=False)
     assert [e["status"] for e in entries] == ["ok", "failed", "ok"]
     assert entries[1]["message"] == "ZeroDivisionError: boom second line"
