@@ -9,14 +9,23 @@
 ``SCENE`` is a TOML file or the name of a shipped scene (``simulate scenes``
 lists them).  Exit status: 0 on success, 2 for bad input (a one-line message
 naming the culprit), 1 when a run fails (what it had computed is written).
+
+The output is checked before the run starts (an ``-o`` that cannot be
+written is bad input), and written atomically (a ``.part`` file beside it,
+then renamed).  Should writing still fail at the end (the disk filled, the
+folder went away), the result is saved in the working directory or the
+temporary directory instead, and the one-line message says where.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 __all__ = ["main", "COMMANDS"]
@@ -57,13 +66,86 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     return p
 
 
+class OutputError(ValueError):
+    """The output cannot be written (one line naming the path)."""
+
+
 def _output_path(scene, given: str | None) -> Path:
     if given:
-        return Path(given)
+        path = Path(given)
+        if path.is_dir():
+            raise OutputError(f"-o {given}: is a directory; give the .npz file to write")
+        # numpy's savez appends .npz to any other name: write there, and say so
+        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
     src = Path(scene.source)
     if src.suffix == ".toml" and src.exists() and src.parent.name != "scenes":
         return src.with_suffix(".npz")
     return Path.cwd() / f"{scene.name}.npz"
+
+
+def check_writable(path: Path) -> None:
+    """Refuse, before any work, an output that cannot be written.
+
+    The folder need not exist (it is made at the end), but its nearest
+    existing ancestor must be a folder this process may write in; an existing
+    folder is tried with a real file, which also catches read-only mounts.
+
+    Raises
+    ------
+    OutputError
+        Naming the part of ``path`` that is in the way.
+    """
+    if path.is_dir():
+        raise OutputError(f"-o {path}: is a directory")
+    parent = path.parent
+    while not parent.exists():
+        if parent == parent.parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"-o {path}: {parent} is a file, not a directory")
+    if parent != path.parent:
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(f"-o {path}: cannot create folders in {parent}")
+        return
+    try:
+        with tempfile.TemporaryFile(dir=parent, prefix=".simulate-probe-"):
+            pass
+    except OSError as exc:
+        raise OutputError(f"-o {path}: cannot write in {parent} ({_text(exc)})") from None
+
+
+def save_result(result, path: Path) -> Path:
+    """Write ``result`` to ``path`` atomically (its folder made if missing)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part.npz")  # .npz: numpy keeps the name
+    try:
+        result.save(tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def save_elsewhere(result, name: str) -> Path | None:
+    """Save ``result`` as a new file in the working or the temporary directory
+    (the first that takes it); None if neither does."""
+    for folder in (Path.cwd(), Path(tempfile.gettempdir())):
+        try:
+            fd, where = tempfile.mkstemp(prefix=f"{name}-", suffix=".npz", dir=folder)
+            os.close(fd)
+            return save_result(result, Path(where))
+        except OSError:
+            continue
+    return None
+
+
+def _text(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 def _print_summary(summary: dict, as_json: bool) -> None:
@@ -102,25 +184,48 @@ def main(argv: list[str] | None = None) -> int:
     from .initial import InitialStateError
     from .run import RunFailed, run
 
-    out = _output_path(scene, args.output)
+    try:
+        out = _output_path(scene, args.output)
+        check_writable(out)
+    except OutputError as exc:
+        print(f"simulate: error: {exc}", file=sys.stderr)
+        return 2
+    failure = None
     try:
         result = run(scene, progress=not args.quiet)
-        code = 0
     except InitialStateError as exc:
         print(f"simulate: error: {Path(scene.source).name}: {exc}", file=sys.stderr)
         return 2
     except RunFailed as exc:
-        result = exc.result
-        print(f"simulate: run failed: {exc}; wrote what it had computed to {out}", file=sys.stderr)
-        code = 1
+        result, failure = exc.result, exc
     except KeyboardInterrupt:  # pragma: no cover - interactive
         print("simulate: interrupted", file=sys.stderr)
         return 130
-    result.save(out)
+    saved = _save(result, out, scene.name)
+    if failure is not None:
+        where = f"wrote what it had computed to {saved}" if saved else "could not save it"
+        print(f"simulate: run failed: {failure}; {where}", file=sys.stderr)
+    if saved is None:
+        return 1
     summary = result.summary()
-    summary["output"] = str(out)
+    summary["output"] = str(saved)
     _print_summary(summary, args.json)
-    return code
+    return 0 if failure is None and saved == out else 1
+
+
+def _save(result, out: Path, name: str) -> Path | None:
+    """Save ``result`` to ``out``, or if that fails (one line on stderr) to a
+    new file where it can be found; the path written, None if none was."""
+    try:
+        return save_result(result, out)
+    except OSError as exc:
+        elsewhere = save_elsewhere(result, name)
+        where = f"saved it to {elsewhere} instead" if elsewhere else "could not save it anywhere"
+        print(
+            f"simulate: error: cannot write {out}: {_text(exc)}; the run is done, {where}",
+            file=sys.stderr,
+        )
+        return elsewhere
 
 
 if __name__ == "__main__":  # pragma: no cover
