@@ -118,6 +118,7 @@ def run_ensemble(
     members: int | None = None,
     store: Storage | str = "all",
     progress: bool = True,
+    log: Callable[[str], None] | None = None,
 ) -> list[dict]:
     """Run ``scene`` once per seed into ``out_dir``; see the module docstring.
 
@@ -129,8 +130,8 @@ def run_ensemble(
         The values of ``initial.seed``, distinct and >= 0.
     overrides
         ``section.key=VALUE`` items applied to the scene (recorded in the index).
-    workers, scheduler, members, store, progress
-        Where and how the runs go, and what they keep: see
+    workers, scheduler, members, store, progress, log
+        Where and how the runs go, what they keep, where notices go: see
         :func:`simulate.jobs.run_batch`.
 
     Returns
@@ -147,6 +148,7 @@ def run_ensemble(
         members=members,
         store=store,
         progress=progress,
+        log=log,
     )
 
 

@@ -10,17 +10,22 @@ Local workers end with the command
 ----------------------------------
 A pool worker is forked from the command, so the kernel is asked to kill it
 when the command dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, Linux; elsewhere
-a thread that polls the parent's pid once a second).  Without it a command
-killed with SIGKILL left its workers behind for good: a worker finishing its
-run blocks on the full result pipe, whose reading end it inherited itself.
-The signal is bound to the thread that forked the worker; here that is the
-thread iterating :func:`local`, which lives as long as the pool.
+a thread that polls the parent's pid once a second), and a worker whose
+parent is already gone when it starts exits at once.  Without that a command
+killed with SIGKILL left its workers behind for good: a worker waits on pipes
+whose other ends it holds itself (inherited at the fork), so it never sees the
+command go.  The signal is bound to the thread that forked the worker; here
+that is the thread iterating :func:`local`, which outlives the pool.  (A
+watchdog thread alone would also do, but not while a worker holds the GIL in
+a long step, and not at once; the kernel's signal needs neither.)
 
 A worker that dies (killed, out of memory, a crash in C) breaks the whole
 :class:`~concurrent.futures.ProcessPoolExecutor`; :func:`local` then starts a
-new pool and gives the tasks that were in flight another try, up to
-:data:`ATTEMPTS` in all (as dask does by default), after which the task gets a
-:class:`WorkerDied` naming how the worker died.  Tasks are handed to the pool
+new pool and puts the tasks that were in flight back first.  Each worker marks
+in shared memory the task it runs, so the death is counted against that task
+only (its siblings, terminated by the broken pool, are innocent); after
+:data:`ATTEMPTS` deaths (as dask allows by default) the task gets a
+:class:`WorkerDied` naming how its worker died.  Tasks are handed to the pool
 no faster than workers free up, so a broken pool takes no queued task with it.
 """
 
@@ -65,16 +70,15 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
     """
     todo = deque(range(len(tasks)))
     tries = [0] * len(tasks)
-    pool: ProcessPoolExecutor | None = None
+    pool: _Pool | None = None
     running: dict[Future, int] = {}
     try:
         while todo or running:
             if pool is None:
-                pool = _pool(min(workers, len(todo) + len(running)))
+                pool = _Pool(min(workers, len(todo) + len(running)))
             while todo and len(running) < workers:
                 i = todo.popleft()
-                tries[i] += 1
-                running[pool.submit(fn, *tasks[i])] = i
+                running[pool.submit(i, fn, tasks[i])] = i
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             lost = []
             for future in done:
@@ -84,39 +88,118 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
                     lost.append(i)
                 else:
                     yield i, exc if exc is not None else future.result()
-            if lost:  # the pool is broken: every task in it fails now or soon
-                lost += list(running.values())
-                running.clear()
-                cause = _how_it_died(pool)
-                pool.shutdown(wait=True)
-                pool = None
-                for i in sorted(lost, reverse=True):
-                    if tries[i] < ATTEMPTS:
-                        todo.appendleft(i)  # first in the new pool
-                    else:
-                        yield i, WorkerDied(f"{cause} while running it ({tries[i]} attempts)")
+            if not lost:
+                continue
+            # Every task still in the pool fails now or soon: all go back to the
+            # queue, first, and a task whose worker died counts an attempt.
+            lost = sorted(lost + list(running.values()))
+            running.clear()
+            culprits, cause = pool.post_mortem()
+            pool.close()
+            pool = None
+            todo.extendleft(reversed(lost))
+            for i in lost if culprits is None else culprits:
+                tries[i] += 1
+                if tries[i] >= ATTEMPTS:
+                    todo.remove(i)
+                    yield i, WorkerDied(f"{cause} while running it ({tries[i]} attempts)")
     finally:
         if pool is not None:
-            if running:
-                _abandon(pool)
-            else:
-                pool.shutdown(wait=True)
+            pool.close(kill=bool(running))
 
 
-def _pool(workers: int) -> ProcessPoolExecutor:
-    # fork, as Python 3.11 does by default on Linux: no re-import per worker, and
-    # the worker's parent is this process (under forkserver it would not be).
-    method = "fork" if sys.platform.startswith("linux") else "spawn"
-    return ProcessPoolExecutor(
-        max_workers=max(workers, 1),
-        mp_context=multiprocessing.get_context(method),
-        initializer=bind_to_parent,
-        initargs=(os.getpid(),),
-    )
+class _Pool:
+    """A :class:`ProcessPoolExecutor` whose workers end with this process and
+    say which task each is running (so a death is blamed on the right one)."""
+
+    def __init__(self, workers: int):
+        # fork, as Python 3.11 does by default on Linux: no re-import per worker,
+        # and the worker's parent is this process (under forkserver it would not be).
+        ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        # per worker: its pid and the task it runs (-1: none), in shared memory,
+        # which a dying worker cannot leave half written or block on
+        self.slots = ctx.Array("q", [-1] * (2 * workers), lock=False)
+        self.executor = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=_start_worker,
+            initargs=(os.getpid(), self.slots, ctx.Value("i", 0)),
+        )
+        self.processes: list = []
+
+    def submit(self, i: int, fn: Callable, args: tuple) -> Future:
+        future = self.executor.submit(_tracked, i, fn, args)
+        if not self.processes:  # started by the first submit (kept: shutdown drops them)
+            self.processes = list((getattr(self.executor, "_processes", None) or {}).values())
+        return future
+
+    def post_mortem(self) -> tuple[list[int] | None, str]:
+        """The tasks whose workers died (not those the pool then terminated), and how.
+
+        None for the tasks if no worker is seen to have died (one terminated
+        from outside looks like those the pool terminated): then every task in
+        flight is suspect.
+        """
+        slot = {self.slots[k]: self.slots[k + 1] for k in range(0, len(self.slots), 2)}
+        culprits, causes = [], []
+        for process in self.processes:
+            process.join(timeout=5)
+            code = process.exitcode
+            if code in (None, 0, -signal.SIGTERM):  # alive, or terminated by the pool
+                continue
+            causes.append(_death(code))
+            if slot.get(process.pid, -1) >= 0:  # it died running a task, not idle
+                culprits.append(slot[process.pid])
+        if not causes:
+            return None, "a worker process died"
+        return culprits, causes[0]
+
+    def close(self, *, kill: bool = False) -> None:
+        """Shut down; with ``kill``, at once, the running work lost."""
+        if not kill:
+            self.executor.shutdown(wait=True)
+            return
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        for process in self.processes:
+            process.kill()
+        for process in self.processes:
+            process.join(timeout=5)
+
+
+def _death(code: int) -> str:
+    if code < 0:
+        try:
+            return f"a worker process died (killed by {signal.Signals(-code).name})"
+        except ValueError:
+            return f"a worker process died (killed by signal {-code})"
+    return f"a worker process died (exit status {code})"
+
+
+_slot: int | None = None  # in a worker: its place in the pool's slots
+_slots = None
+
+
+def _start_worker(parent: int, slots, counter) -> None:
+    """Pool initializer: bind to ``parent``, take a slot, record this pid."""
+    global _slot, _slots
+    bind_to_parent(parent)
+    with counter.get_lock():
+        _slot, counter.value = counter.value, counter.value + 1
+    _slots = slots
+    slots[2 * _slot] = os.getpid()
+
+
+def _tracked(i: int, fn: Callable, args: tuple):
+    """``fn(*args)``, with task ``i`` marked as this worker's while it runs."""
+    _slots[2 * _slot + 1] = i
+    try:
+        return fn(*args)
+    finally:
+        _slots[2 * _slot + 1] = -1
 
 
 def bind_to_parent(parent: int) -> None:
-    """End this process when ``parent`` dies (a pool initializer)."""
+    """End this process when ``parent`` dies."""
     bound = False
     if sys.platform.startswith("linux"):
         try:
@@ -135,35 +218,6 @@ def _watch(parent: int) -> None:
     while os.getppid() == parent:
         time.sleep(1.0)
     os._exit(1)
-
-
-def _how_it_died(pool: ProcessPoolExecutor) -> str:
-    """``"a worker process died (killed by SIGKILL)"`` or the like, from the exit codes.
-
-    The pool terminates (SIGTERM) its other workers once one has died; the
-    first other exit code is the cause.
-    """
-    codes = [p.exitcode for p in (getattr(pool, "_processes", None) or {}).values()]
-    codes = [c for c in codes if c not in (None, 0, -signal.SIGTERM)] or codes
-    for code in codes:
-        if code is not None and code < 0:
-            try:
-                return f"a worker process died (killed by {signal.Signals(-code).name})"
-            except ValueError:
-                return f"a worker process died (killed by signal {-code})"
-        if code:
-            return f"a worker process died (exit status {code})"
-    return "a worker process died"
-
-
-def _abandon(pool: ProcessPoolExecutor) -> None:
-    """Shut ``pool`` down at once, its running work lost."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.kill()
-    for process in processes:
-        process.join(timeout=5)
 
 
 # ----------------------------------------------------------------------

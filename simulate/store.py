@@ -31,6 +31,7 @@ from .scene import Scene
 __all__ = [
     "INDEX",
     "LOCK",
+    "LOCK_WAIT_S",
     "PART",
     "EnsembleError",
     "Storage",
@@ -54,6 +55,9 @@ INDEX = "index.json"
 LOCK = ".lock"
 #: The suffix of a file being written; never counted as a result.
 PART = ".part"
+#: How long a command waits for another writer of its directory before
+#: refusing [s]: long enough for a killed command's workers to be gone.
+LOCK_WAIT_S = 10.0
 
 
 class EnsembleError(ValueError):
@@ -293,7 +297,7 @@ def remove_parts(out: Path) -> None:
 # One writer per directory
 # ----------------------------------------------------------------------
 @contextlib.contextmanager
-def exclusive(out: Path, *, wait_s: float = 10.0) -> Iterator[None]:
+def exclusive(out: Path, *, wait_s: float | None = None) -> Iterator[None]:
     """Hold ``out/.lock`` while the body runs: one writer per directory.
 
     The lock is ``flock``'s, which the kernel drops when its holder dies
@@ -301,7 +305,7 @@ def exclusive(out: Path, *, wait_s: float = 10.0) -> Iterator[None]:
     stale lock, and two commands started on one directory cannot both write.
     Processes forked while it is held share it, so a straggling worker of a
     killed command would also keep a rerun out; that is why waiting
-    ``wait_s`` for it before refusing is enough.
+    ``wait_s`` (default :data:`LOCK_WAIT_S`) for it before refusing is enough.
 
     Raises
     ------
@@ -316,7 +320,7 @@ def exclusive(out: Path, *, wait_s: float = 10.0) -> Iterator[None]:
     path = out / LOCK
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        deadline = time.monotonic() + wait_s
+        deadline = time.monotonic() + (LOCK_WAIT_S if wait_s is None else wait_s)
         while True:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -31,7 +31,7 @@ import itertools
 import json
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -149,6 +149,7 @@ def run_sweep(
     members: int | None = None,
     store: Storage | str = "all",
     progress: bool = True,
+    log: Callable[[str], None] | None = None,
 ) -> list[dict]:
     """Run a sweep into ``out_dir`` (see :func:`sweep_batch` and
     :func:`simulate.ensemble.run_ensemble`); returns the index entries."""
@@ -161,6 +162,7 @@ def run_sweep(
         members=members,
         store=store,
         progress=progress,
+        log=log,
     )
 
 
