@@ -358,7 +358,7 @@ def _validate(
 def _outcome(value: object, size: int) -> list[tuple[dict, bytes | None]]:
     """A chunk's outcome from what its task gave: its runs, or the exception
     that lost them all (a worker died, the cluster lost the task)."""
-    if isinstance(value, BaseException):
+    if isinstance(value, Exception):
         return [(failure(value), None)] * size
     return value
 

@@ -86,6 +86,8 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
                 exc = future.exception()
                 if isinstance(exc, BrokenProcessPool):
                     lost.append(i)
+                elif exc is not None and not isinstance(exc, Exception):
+                    raise exc  # Ctrl-C reached the worker too: an interruption, not a failure
                 else:
                     yield i, exc if exc is not None else future.result()
             if not lost:
