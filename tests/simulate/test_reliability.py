@@ -82,6 +82,18 @@ def wait_gone(pgid: int, timeout: float = 10.0) -> list[int]:
     return left
 
 
+def writing(out: Path, pattern: str, since_ns: int) -> bool:
+    """Whether a file matching ``pattern`` is being written since ``since_ns``
+    (a ``.part`` of this launch, not one a killed launch left)."""
+    for path in out.glob(pattern):
+        try:
+            if path.stat().st_mtime_ns >= since_ns:
+                return True
+        except FileNotFoundError:  # renamed into place meanwhile
+            pass
+    return False
+
+
 def index(out: Path) -> dict:
     return json.loads((out / "index.json").read_text())
 
@@ -400,7 +412,7 @@ KILLS = 20
 @pytest.mark.slow
 def test_twenty_sigkills_lose_nothing(tmp_path):
     rng = random.Random(KILL_SEED)
-    seeds, slow = 40, 0.08  # each write into DIR takes ~80 ms: kills land in writes
+    seeds, slow = 48, 0.08  # each write into DIR takes ~80 ms: kills land in writes
     args = ["ensemble", "mode", "--seeds", str(seeds), "-o", "out", "--set", "run.periods=10"]
     args += ["--workers", "1", "--members", "1", "--quiet"]
     out = tmp_path / "out"
@@ -409,7 +421,7 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
     for k in range(KILLS):
         aim = ("integration", "run file write", "index update")[k % 3]
         pattern = {"run file write": "*.npz.part", "index update": "index.json.part"}.get(aim)
-        skip = rng.randrange(4)  # writes of that kind to let pass first: the index grows
+        skip = rng.randrange(3)  # writes of that kind to let pass first: the index grows
         launched = time.time_ns()
         p = start(args, tmp_path, faults=["--slow", str(slow)])
         deadline, seen, was = time.monotonic() + 60, 0, False
@@ -419,7 +431,7 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
                     time.sleep(rng.uniform(0.0, 1.5))
                     break
             else:  # a .part of this launch (not a stale one) appearing
-                now = any(q.stat().st_mtime_ns >= launched for q in out.glob(pattern))
+                now = writing(out, pattern, launched)
                 seen += now and not was
                 was = now
                 if now and seen > skip:
