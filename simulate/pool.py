@@ -131,8 +131,11 @@ class _Pool:
 
     def submit(self, i: int, fn: Callable, args: tuple) -> Future:
         future = self.executor.submit(_tracked, i, fn, args)
-        if not self.processes:  # started by the first submit (kept: shutdown drops them)
-            self.processes = list((getattr(self.executor, "_processes", None) or {}).values())
+        # the workers submit started (all at the first under fork, one by one under
+        # spawn), kept here because a shutdown drops the executor's own list
+        for process in (getattr(self.executor, "_processes", None) or {}).values():
+            if process not in self.processes:
+                self.processes.append(process)
         return future
 
     def post_mortem(self) -> tuple[list[int] | None, str]:
