@@ -26,6 +26,7 @@ from typing import Any
 
 from . import identities
 from . import text as txt
+from .api import Analysis
 from .parameters import PARAMETER_NAMES, ParameterError, Parameters, parse_assignments
 
 __all__ = ["main"]
@@ -95,13 +96,7 @@ def _payload(params: Parameters, spectrum) -> dict[str, Any]:
     why); ``lambda_lin_closed_form_m`` is the derived closed form wherever it
     is real.
     """
-    out = spectrum.as_dict()
-    out["lambda_lin_closed_form_m"] = out["lambda_lin_m"]
-    if not spectrum.oscillatory:
-        out["lambda_lin_m"] = None
-    out["effective_stiffness_Pa"] = -params.eta * spectrum.growth_rate_limit_per_s
-    out["parameters"] = params.as_dict()
-    return out
+    return Analysis.from_spectrum(params, spectrum).to_dict()
 
 
 def _analyse(params: Parameters, coupling: str):

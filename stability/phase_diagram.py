@@ -46,6 +46,7 @@ __all__ = [
     "alpha_beta",
     "classify",
     "compute",
+    "draw",
     "plot",
     "phase_diagram",
 ]
@@ -93,6 +94,14 @@ class PhaseDiagram:
     def counts(self) -> dict[str, int]:
         """Number of grid points in each region."""
         return {name: int(np.sum(self.region == i)) for i, name in enumerate(REGIONS)}
+
+    def plot(self, path: str | Path | None = None):
+        """Draw the diagram: a matplotlib Figure, or with ``path`` the files written.
+
+        With ``path`` (``.png`` or ``.pdf``) it is :func:`plot` (both formats,
+        the figure closed); without, :func:`draw` (for a notebook).
+        """
+        return draw(self) if path is None else plot(self, path)
 
 
 def _denominator(p: Parameters) -> float:
@@ -219,19 +228,12 @@ def compute(
     )
 
 
-def plot(diagram: PhaseDiagram, path: str | Path) -> list[Path]:
-    """Draw ``diagram`` to ``path`` and to the other of PNG/PDF beside it.
-
-    Returns the paths written.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
+def draw(diagram: PhaseDiagram):
+    """A matplotlib Figure of ``diagram`` (Fig 1B), not saved."""
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    path = Path(path)
     colours = ["#e6e6e6", "#9ecae1", "#fdae6b"]
     fig, ax = plt.subplots(figsize=(8.0, 6.0), constrained_layout=True)
     al, be = diagram.alpha, diagram.beta
@@ -316,10 +318,20 @@ def plot(diagram: PhaseDiagram, path: str | Path) -> list[Path]:
     )
     line_handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + line_handles, loc="upper left", fontsize=8, framealpha=0.92)
+    return fig
 
+
+def plot(diagram: PhaseDiagram, path: str | Path) -> list[Path]:
+    """Draw ``diagram`` to ``path`` and to the other of PNG/PDF beside it.
+
+    Returns the paths written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
     from .figure_io import save_png_and_pdf
 
-    return save_png_and_pdf(fig, path)
+    return save_png_and_pdf(draw(diagram), Path(path))
 
 
 def phase_diagram(
