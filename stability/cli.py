@@ -6,6 +6,7 @@
     stability lambda-lin --json            # machine-readable
     stability criteria --symbolic          # the derived expressions (sympy)
     stability dispersion --k 884,2000      # s_±(k), k in 1/m
+    stability dispersion --plot disp.png   # ... and its picture
     stability phase-diagram -o figures/fig1b_phase_diagram.png
 
 Every subcommand takes ``--param NAME=VALUE`` (repeatable, SI units),
@@ -215,8 +216,30 @@ def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
             f"  {kv:>11.5g} {2e3 * math.pi / kv:>12.5g} {s[0, i].real:>12.4e}"
             f" {s[0, i].imag:>12.4e} {s[1, i].real:>12.4e} {s[1, i].imag:>12.4e}"
         )
+    if args.plot:
+        payload["plot"] = str(_plot_dispersion(args.plot, params, args.coupling, args.k))
+        lines.append(f"wrote {args.plot}")
     _emit(args, payload, lines)
     return 0
+
+
+def _plot_dispersion(path: str, params: Parameters, coupling: str, given: list[str]):
+    """Draw s_+-(k) at the given wavenumbers, or on a fine grid, to ``path``."""
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    from .dispersion_plot import DEFAULT_KA, draw_dispersion
+    from .figure_io import save_figure
+    from .spectrum import eigenvalues
+
+    ks = np.array(parse_wavenumbers(given)) if given else DEFAULT_KA / params.a
+    s = eigenvalues(params, ks, _model(coupling)).T
+    analysis = Analysis.from_spectrum(params, _analyse(params, coupling))
+    try:
+        return save_figure(draw_dispersion(ks, s, analysis), path)
+    except ValueError as exc:
+        raise UsageError(f"--plot {exc}") from None
 
 
 def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
@@ -314,6 +337,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="K",
         help="wavenumber in 1/m; repeatable or a comma list (default: a log grid)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help="also draw Re s and Im s against k to FILE (.png, .pdf, .svg, ...),"
+        " lambda_lin and the stationary band marked",
     )
     p.set_defaults(run=cmd_dispersion)
     p = sub.add_parser("phase-diagram", parents=[common], help="Fig 1B (PNG and PDF)")
