@@ -37,10 +37,14 @@ negative temporal frequencies (:math:`|d|\to1` for a wave travelling one way,
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
+    "spatial_spectrum",
     "wave_size",
+    "wilson_interval",
     "dominant_period",
     "flow_stats",
     "classify_pattern",
@@ -52,19 +56,30 @@ __all__ = [
 PATTERNS = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric", "other")
 
 
+def spatial_spectrum(a: np.ndarray, L: float, periodic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The time-averaged power spectrum that :func:`wave_size` reads.
+
+    Returns ``(frequency, power)``: spatial frequencies [1/m] (``m/L`` for a
+    periodic tube, the zero-padded periodogram's bins otherwise) and the power
+    of the mean-free frames ``a`` ``(n_t, N)`` averaged over time.  The wave
+    size is one over the frequency of the largest power beyond the first bin.
+    """
+    x = a - a.mean(axis=-1, keepdims=True)
+    N = x.shape[-1]
+    if periodic:
+        power = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
+        return np.arange(len(power)) / L, power
+    pad = 8 * N
+    power = (np.abs(np.fft.rfft(x, n=pad, axis=-1)) ** 2).mean(axis=0)
+    return np.fft.rfftfreq(pad, d=L / (N - 1)), power
+
+
 def wave_size(a: np.ndarray, L: float, periodic: bool) -> float:
     """Wave size [m] of radius frames ``a`` of shape ``(n_t, N)``."""
-    x = a - a.mean(axis=-1, keepdims=True)
-    if periodic:
-        psd = (np.abs(np.fft.rfft(x, axis=-1)) ** 2).mean(axis=0)
-        m = int(np.argmax(psd[1:])) + 1
-        return L / m
-    N = x.shape[-1]
-    pad = 8 * N
-    psd = (np.abs(np.fft.rfft(x, n=pad, axis=-1)) ** 2).mean(axis=0)
-    freq = np.fft.rfftfreq(pad, d=L / (N - 1))
-    j = int(np.argmax(psd[1:])) + 1
-    return 1.0 / freq[j]
+    freq, power = spatial_spectrum(a, L, periodic)
+    j = int(np.argmax(power[1:])) + 1
+    # L/m exactly for a periodic tube (1/(m/L) can differ in the last bit).
+    return L / j if periodic else 1.0 / freq[j]
 
 
 def dominant_period(eps: np.ndarray, dt: float) -> float | None:
@@ -142,6 +157,19 @@ def classify_features(
             return "two-antisymmetric"
         return "two-waves" if features["mode1_over_mode2"] < asymmetry else "two-asymmetric"
     return "other"
+
+
+def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval (95 % by default) for ``k`` of ``n`` runs in a class.
+
+    ``(0.0, 1.0)`` for ``n = 0``: no runs say nothing.
+    """
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(centre - half, 0.0), min(centre + half, 1.0)
 
 
 def classify_pattern(eps: np.ndarray) -> str:
