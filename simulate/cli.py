@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "ensemble": ("simulate.ensemble", "many independent runs of one scene (seeds)"),
     "sweep": ("simulate.sweep", "runs over a grid of scene values"),
     "travelling-wave": ("simulate.travelling", "travelling waves continued in tube length"),
+    "plot": ("simulate.plot", "draw a run file or an ensemble/sweep directory"),
 }
 
 
