@@ -1,0 +1,23 @@
+"""The API reference builds with Sphinx, warnings as errors: a broken docstring fails here."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "api"
+
+
+def test_api_reference_builds_without_warnings(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-E", "-W", "--keep-going", "-q", "-b", "html"]
+        + [str(DOCS), str(tmp_path / "html")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    page = (tmp_path / "html" / "modules.html").read_text(encoding="utf-8")
+    for name in ("stability.api.analyse", "stability.api.Analysis", "simulate.plot.draw_run"):
+        assert f'id="{name}"' in page, name
