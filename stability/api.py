@@ -7,7 +7,7 @@ that take the parameters as keywords, the way the command line takes
     >>> import stability
     >>> r = stability.analyse(mu=2e-3)
     >>> round(r.lambda_lin_m * 1e3, 2)       # mm
-    7.65
+    6.62
     >>> stability.dispersion([884.0, 2000.0]).shape
     (2, 2)
 

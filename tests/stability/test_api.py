@@ -175,3 +175,12 @@ def test_import_stability_stays_light():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_docstring_examples_hold():
+    import doctest
+
+    import stability.api
+
+    result = doctest.testmod(stability.api, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted >= 5
