@@ -299,7 +299,10 @@ def _one_line(exc: BaseException) -> str:
 # ----------------------------------------------------------------------
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the arguments of ``simulate plot``."""
-    parser.description = __doc__.split("\n\n")[0]
+    parser.description = (
+        "Draw a run file (kymograph, flux at mid-tube, power spectrum) or an ensemble or"
+        " sweep directory (class shares, wave sizes, kymographs)."
+    )
     parser.add_argument(
         "source", metavar="RUN.npz|DIR", help="a run file or an ensemble/sweep directory"
     )
