@@ -8,7 +8,8 @@ directory.
 
 Local workers end with the command
 ----------------------------------
-A pool worker is forked from the command, so the kernel is asked to kill it
+A pool worker is a child of the command (spawned: JAX is not fork-safe), so the
+kernel is asked to kill it
 when the command dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, Linux; elsewhere
 a thread that polls the parent's pid once a second), and a worker whose
 parent is already gone when it starts exits at once.  Without that a command
@@ -115,9 +116,13 @@ class _Pool:
     say which task each is running (so a death is blamed on the right one)."""
 
     def __init__(self, workers: int):
-        # fork, as Python 3.11 does by default on Linux: no re-import per worker,
-        # and the worker's parent is this process (under forkserver it would not be).
-        ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        # spawn, not fork: the engine's JAX runs threads, and a forked child of a
+        # process with threads can deadlock (it did: the ensemble tests hung).  The
+        # worker's parent is still this process (under forkserver it would not be).
+        # One XLA thread per worker: the workers share the cores (read by
+        # simulate.engine.jaxconfig when the worker imports the engine).
+        os.environ.setdefault("ACTIVE_TUBE_THREADS", "1")
+        ctx = multiprocessing.get_context("spawn")
         # per worker: its pid and the task it runs (-1: none), in shared memory,
         # which a dying worker cannot leave half written or block on
         self.slots = ctx.Array("q", [-1] * (2 * workers), lock=False)
