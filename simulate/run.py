@@ -29,10 +29,9 @@ import math
 import numpy as np
 
 from .engine.integrate import integrate
-from .engine.vector_field import tendencies
+from .engine.vector_field import node_flux, tendencies
 from .initial import initial_state, resample
 from .result import RunResult
-from .engine.grids import FDGrid
 from .solver import SOLVERS, build_solver
 
 __all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
@@ -133,6 +132,8 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     bar = _progress_bar(scene, M, float(t_save[-1])) if progress else None
 
     frames: list[list[np.ndarray]] = [[] for _ in range(M)]
+    fluxes: list[list[np.ndarray]] = [[] for _ in range(M)]  # q at the nodes, per frame
+    iterations = [np.zeros(2) for _ in range(M)]  # the stress solve's, summed; frames
     times: list[list[float]] = [[] for _ in range(M)]
     status, message = ["ok"] * M, [""] * M
     work = [
@@ -172,6 +173,7 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             atol=nu.atol,
             dt=nu.dt_s,  # without it, the first step from Hairer's estimate
             radius_floor=RADIUS_FLOOR,
+            observe=node_flux,
             progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
         )
         chose = np.isfinite(res.h_mean)
@@ -189,9 +191,12 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             saved = int(res.saved[row])
             keep = np.isin(seg_t[:saved], t_save)
             keep[0] = seg == 0
+            q, its = res.extra["observed"]
             for j in np.flatnonzero(keep):
                 frames[i].append(1.0 + res.y[row, j])
+                fluxes[i].append(q[row, j])
                 times[i].append(seg_t[j])
+            iterations[i] += float(np.nansum(its[row, :saved])), saved
             if res.status[row] != "ok":
                 status[i] = "failed"
                 message[i] = _failure_message(res, row, grid, length, nu)
@@ -213,8 +218,10 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             "dt_mean_s": float(h_sum[i] / h_count[i]) if chose else None,
             "dt_max_s": float(h_max[i]) if chose else None,
         }
+        total, count = iterations[i]
+        work[i]["solve_iterations"] = float(total / count) if count else 0.0
         results.append(
-            _result(sc, grid, solver, length, frames[i], times[i], status[i], message[i], work[i])
+            _result(sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i])
         )
     return results
 
@@ -253,18 +260,20 @@ def _failure_message(res, row: int, grid, length, nu) -> str:
     return f"{kind} at t = {t:.6g} s"
 
 
-def _result(scene, grid, solver, length, frames, times, status, message, work) -> RunResult:
-    """One member's :class:`RunResult`: everything on the final grid, fluxes from the saves."""
+def _result(scene, grid, length, frames, fluxes, times, status, message, work) -> RunResult:
+    """One member's :class:`RunResult`: everything on the final grid (a growing
+    tube's earlier frames and fluxes resampled to it)."""
     spectral = scene.numerics.method == "spectral"
     periodic = scene.tube.boundary == "periodic"
     N = grid.size
-    stack = np.stack(
-        [resample(f, grid.n, spectral, periodic) if f.shape[-1] != N else f for f in frames]
-    )
+
+    def on_final(f):
+        return resample(f, grid.n, spectral, periodic) if f.shape[-1] != N else f
+
+    stack = np.stack([on_final(f) for f in frames])
+    q = np.stack([on_final(f) for f in fluxes])
     t = np.asarray(times)
     Ls = length(t)
-    q, its = _node_flux(solver, grid, t, stack, Ls)
-    work["solve_iterations"] = its
     eps = np.sqrt(stack[:, 0]) - 1.0
     return RunResult(
         scene=scene,
@@ -278,42 +287,3 @@ def _result(scene, grid, solver, length, frames, times, status, message, work) -
         message=message,
         work=work,
     )
-
-
-def _node_flux(solver, grid, t, y, L, chunk: int = 256):
-    """Volume flux per reference area at the nodes (faces averaged) of frames
-    ``y`` ``(F, 2, N)`` at times ``t`` ``(F,)`` and lengths ``L`` ``(F, 1)``, and
-    the mean iterations of the stress solve per frame (0 for finite volumes).
-
-    The frames go through one compiled, batched call ``chunk`` at a time (the
-    last chunk padded with its last frame, so every call has one shape).
-    """
-    F = len(t)
-    parts, lefts, its = [], [], []
-    for i in range(0, F, chunk):
-        sl = slice(i, min(i + chunk, F))
-        pad = chunk - (sl.stop - sl.start)
-        ti, yi, Li = t[sl], y[sl], L[sl]
-        if pad:
-            ti = np.concatenate([ti, np.repeat(ti[-1:], pad)])
-            yi = np.concatenate([yi, np.repeat(yi[-1:], pad, axis=0)])
-            Li = np.concatenate([Li, np.repeat(Li[-1:], pad, axis=0)])
-        qi, q_left, it = solver.flux(ti, np.nan_to_num(yi, nan=1.0), Li)
-        k = sl.stop - sl.start
-        parts.append(qi[:k])
-        lefts.append(q_left[:k])
-        its.append(it[:k])
-    q = np.concatenate(parts)
-    iterations = float(np.mean(np.concatenate(its)))
-    if not isinstance(grid, FDGrid):
-        return q, iterations
-    if grid.periodic:
-        return 0.5 * (q + np.roll(q, 1, axis=-1)), iterations
-    out = np.empty((F, grid.size))
-    out[:, 1:-1] = 0.5 * (q[:, 1:] + q[:, :-1])
-    if grid.boundary == "flow":
-        out[:, 0] = np.concatenate(lefts)  # the imposed inflow
-    else:
-        out[:, 0] = q[:, 0] if grid.fixed_left else 0.0
-    out[:, -1] = q[:, -1] if grid.fixed_right else 0.0
-    return out, iterations

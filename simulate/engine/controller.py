@@ -35,7 +35,7 @@ import optimistix as optx
 
 from .jaxconfig import jax, jnp
 
-__all__ = ["FieldController", "pi_gains"]
+__all__ = ["FieldController", "fresh_state", "pi_gains"]
 
 
 def pi_gains(q: float, beta: float = 0.08) -> tuple[float, float]:
@@ -52,6 +52,21 @@ def pi_gains(q: float, beta: float = 0.08) -> tuple[float, float]:
     """
     p = beta * q
     return p, 1.0 - 0.75 * beta * q - p
+
+
+def fresh_state(h):
+    """The state of a :class:`FieldController` that has taken no step, its first
+    step ``h`` (any shape: one state per entry).
+
+    ``(PI memory, smallest, largest and summed chosen step, their count, the
+    step proposed next, whether the last step was rejected)``.  Hairer's DOPRI5
+    starts the PI memory at err = 1e-4 (diffrax at 1): the second step then
+    grows by 0.69 less, which avoids early rejections.
+    """
+    zero = jnp.zeros_like(h)
+    no = jnp.zeros(jnp.shape(h), bool)
+    pid = (1e4 + zero, 1.0 + zero, no)  # (1/err_n, 1/err_n-1, at dtmin)
+    return pid, jnp.inf + zero, zero, zero, jnp.zeros(jnp.shape(h), int), h, no
 
 
 def _rms(x):
@@ -102,7 +117,7 @@ class FieldController(diffrax.AbstractAdaptiveStepSizeController):
         y1 = jnp.where(jnp.isfinite(y1), y1, y0)
         return self.atol + self.rtol * jnp.maximum(_rms(y0), _rms(y1))
 
-    def _first_step(self, terms, t0, y0, args, func, q):
+    def first_step(self, terms, t0, y0, args, func, q):
         """Hairer's starting step in this controller's norm (two right-hand sides)."""
         scale = self.atol + self.rtol * _rms(y0)
         f0 = func(terms, t0, y0, args)
@@ -118,21 +133,8 @@ class FieldController(diffrax.AbstractAdaptiveStepSizeController):
 
     def init(self, terms, t0, t1, y0, dt0, args, func, error_order):
         if dt0 is None:
-            dt0 = jax.lax.stop_gradient(
-                self._first_step(terms, t0, y0, args, func, self.pid.error_order)
-            )
-        _, (inv_err, inv_err_prev, at_dtmin) = self.pid.init(
-            terms, t0, t1, y0, dt0, args, func, error_order
-        )
-        # Hairer's DOPRI5 starts the PI memory at err = 1e-4 (diffrax at 1): the
-        # second step then grows by 0.69 less, which avoids early rejections
-        pid_state = (1e4 * inv_err, inv_err_prev, at_dtmin)
-        inf = jnp.asarray(jnp.inf)
-        zero = jnp.asarray(0.0)
-        # (PI state, min, max, sum, count of chosen steps, the next step proposed,
-        # whether the last step was rejected)
-        state = (pid_state, inf, zero, zero, jnp.asarray(0), jnp.asarray(dt0), jnp.asarray(False))
-        return t0 + dt0, state
+            dt0 = jax.lax.stop_gradient(self.first_step(terms, t0, y0, args, func, self.pid.error_order))
+        return t0 + dt0, fresh_state(jnp.asarray(dt0))
 
     def adapt_step_size(self, t0, t1, y0, y1_candidate, args, y_error, error_order, state):
         pid_state, h_min, h_max, h_sum, count, _, was_rejected = state

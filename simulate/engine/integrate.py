@@ -12,8 +12,10 @@ the last one stopped (the state, the PI controller's memory and the step it
 proposed), so a chunked run takes the steps of an unchunked one except that
 each chunk's last step ends on the chunk's end.  Between chunks, and only
 there, Python runs: the progress bar, the frames to the host, an interrupt.
-Every chunk has the same shapes, so a run compiles two programs (its start and
-its chunk) whatever its length.
+Every chunk has the same shapes, so a run compiles one program whatever its
+length; the first chunk starts each member with Hairer's first-step estimate
+in the same program.  Observables of the state (the flux, for a run) can be
+saved with every frame by the same program (``observe``).
 
 Methods (``[numerics] stepper``), each with its source:
 
@@ -40,7 +42,7 @@ from dataclasses import dataclass, field
 import diffrax
 import numpy as np
 
-from .controller import FieldController
+from .controller import FieldController, fresh_state
 from .jaxconfig import jax, jnp
 
 __all__ = ["METHODS", "Method", "Integration", "integrate"]
@@ -115,31 +117,32 @@ def _controller(method: Method, rtol, atol, t_end, dtmin):
     return FieldController(rtol, atol, q=method.q, t_end=t_end, dtmin=dtmin)
 
 
-@jax.jit(static_argnames=("f", "method"))
-def _start(X0, t0, t_end, args, rtol, atol, *, f, method):
-    """The first step (Hairer's estimate) and the controller's state, per member."""
+@jax.jit(static_argnames=("f", "observe", "method", "fixed", "floor", "max_steps"))
+def _chunk(X0, t0, t1, ts, args, rtol, atol, dt0, state, dtmin, *, f, observe, method, fixed, floor, max_steps):
+    """One chunk for every member: saves at ``ts``, the end state and the counts.
+
+    A member with ``dt0 <= 0`` starts here: its first step from Hairer's
+    estimate (two right-hand sides), its controller state fresh.  So a run
+    compiles this one program, whatever its length.
+    """
     m = METHODS[method]
 
-    def one(x0):
-        ctrl = _controller(m, rtol, atol, t_end, 0.0)
-        term = diffrax.ODETerm(f)
-        t1, state = ctrl.init(term, t0, t_end, x0, None, args, m.solver().func, m.q)
-        return t1 - t0, state
+    def save(t, y, args):
+        return y if observe is None else (y, observe(t, y, args))
 
-    return jax.vmap(one)(X0)
-
-
-@jax.jit(static_argnames=("f", "method", "fixed", "floor", "max_steps"))
-def _chunk(X0, t0, t1, ts, args, rtol, atol, dt0, state, dtmin, *, f, method, fixed, floor, max_steps):
-    """One chunk for every member: saves at ``ts``, the end state and the counts."""
-    m = METHODS[method]
-    saveat = diffrax.SaveAt(ts=ts, t1=True, controller_state=not fixed)
+    saveat = diffrax.SaveAt(ts=ts, t1=True, fn=save, controller_state=not fixed)
 
     def one(x0, h0, st):
         if fixed:
             ctrl, st = diffrax.ConstantStepSize(), None
         else:
             ctrl = _controller(m, rtol, atol, t1, dtmin)
+            first = h0 <= 0
+            h_first = ctrl.first_step(diffrax.ODETerm(f), t0, x0, args, m.solver().func, m.q)
+            h0 = jnp.where(first, h_first, h0)
+            st = jax.tree_util.tree_map(
+                lambda new, old: jnp.where(first, new, old), fresh_state(h0), st
+            )
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(f),
             m.solver(),
@@ -156,9 +159,14 @@ def _chunk(X0, t0, t1, ts, args, rtol, atol, dt0, state, dtmin, *, f, method, fi
             throw=False,
             controller_state=st,
         )
+        ys, obs = (sol.ys, None) if observe is None else sol.ys
         stats = (sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
         new_state = st if fixed else sol.controller_state
-        return sol.ys[:-1], sol.ys[-1], sol.ts[-1], sol.result._value, stats, new_state
+        if obs is not None:  # and at the chunk's start (frame 0 of a run)
+            obs = jax.tree_util.tree_map(
+                lambda o, o0: jnp.concatenate([o0[None], o[:-1]]), obs, observe(t0, x0, args)
+            )
+        return (ys[:-1], obs), ys[-1], sol.ts[-1], sol.result._value, stats, new_state
 
     return jax.vmap(one)(X0, dt0, state)
 
@@ -189,6 +197,7 @@ def integrate(
     radius_floor: float | None = None,
     max_steps: int = 200_000,
     chunk: int | None = None,
+    observe: Callable | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> Integration:
     """Integrate ``dX/dt = f(t, X, args)`` for a batch, saving at ``t_save``.
@@ -214,10 +223,12 @@ def integrate(
         (``status == "failed"``, ``message == "stopped"``).
     max_steps
         Per member and chunk; more fail the member.
+    observe
+        ``observe(t, X, args)`` of one member, saved with every frame (a pytree of
+        arrays; in ``extra["observed"]``, shape ``(M, n_save, ...)``, NaN where not
+        reached; frame 0 included).  Part of the compiled program, like ``f``.
     chunk
-        Save times per compiled call; default: all of them, rounded up to a
-        power of two (so runs of similar lengths share a program), at most
-        what fits in 32 MB for the batch.
+        Save times per compiled call; default :func:`chunk_size`.
     progress
         Called with the time reached after every chunk.
     """
@@ -252,16 +263,9 @@ def integrate(
         h = np.full(M, float(dt))
         state = jnp.zeros(M)  # unused by fixed steps; a placeholder of fixed shape
     else:
-        start_fn, spent = _compiled(
-            _start, X, jnp.asarray(t_first), jnp.asarray(t_end), args, rtol_j, atol_j,
-            f=f, method=method,
-        )
-        compile_s += spent
-        t_clock = _time.perf_counter()
-        h, state = start_fn(X, jnp.asarray(t_first), jnp.asarray(t_end), args, rtol_j, atol_j)
-        h = np.asarray(h)
-        wall += _time.perf_counter() - t_clock
-        starts += 2
+        h = np.full(M, -1.0)  # first steps from Hairer's estimate, in the chunk
+        state = fresh_state(jnp.asarray(h))
+    observed = None
     chunk_fn = None
     i0 = 0
     try:
@@ -277,16 +281,24 @@ def integrate(
                 X, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts_c), args, rtol_j, atol_j,
                 jnp.asarray(h), state, dtmin,
             )
-            static = dict(f=f, method=method, fixed=fixed, floor=radius_floor, max_steps=max_steps)
+            static = dict(
+                f=f, observe=observe, method=method, fixed=fixed, floor=radius_floor,
+                max_steps=max_steps,
+            )
             if chunk_fn is None:
                 chunk_fn, spent = _compiled(_chunk, *call_args, **static)
                 compile_s += spent
             t_clock = _time.perf_counter()
-            ys, y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
+            (ys, obs), y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
             ys, y_end, t_last, result = (np.asarray(a) for a in (ys, y_end, t_last, result))
+            if observe is not None:
+                obs = jax.tree_util.tree_map(np.asarray, obs)  # the chunk's start, its saves
+                if observed is None:  # the start of the first chunk is frame 0
+                    observed = jax.tree_util.tree_map(lambda o: _frames(o[:, 0], n_save), obs)
+                obs = jax.tree_util.tree_map(lambda o: o[:, 1:], obs)
             acc, rej = np.asarray(acc), np.asarray(rej)
             wall += _time.perf_counter() - t_clock
-            starts += 1
+            starts += 1 if fixed else 3  # the solver's first stage; Hairer's two
             k = len(ts)
             ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
             for i in np.flatnonzero(live):
@@ -295,6 +307,12 @@ def integrate(
                 good = result[i] == 0
                 n_ok = k if good else int(np.argmin(ok_frames[i])) if not ok_frames[i].all() else k
                 out[i, i0 + 1 : i0 + 1 + n_ok] = ys[i, :n_ok]
+                if observed is not None:
+                    for o_all, o in zip(
+                        jax.tree_util.tree_leaves(observed), jax.tree_util.tree_leaves(obs),
+                        strict=True,
+                    ):
+                        o_all[i, i0 + 1 : i0 + 1 + n_ok] = o[i, :n_ok]
                 saved[i] = i0 + 1 + n_ok
                 if not good:
                     live[i] = False
@@ -320,6 +338,7 @@ def integrate(
     except KeyboardInterrupt:
         res.interrupted = True
     res.wall_s, res.compile_s = wall, compile_s
+    res.extra["observed"] = observed
     if not fixed:
         _, h_min, h_max, h_sum, count, *_ = state
         h_min, h_max, h_sum, count = (np.asarray(a) for a in (h_min, h_max, h_sum, count))
@@ -334,10 +353,24 @@ def integrate(
     return res
 
 
+def _frames(first: np.ndarray, n_save: int) -> np.ndarray:
+    """An array for one observable at every save, NaN but frame 0."""
+    out = np.full((first.shape[0], n_save) + first.shape[1:], np.nan)
+    out[:, 0] = np.asarray(first)
+    return out
+
+
+#: Save times per compiled call: runs of any length share one program; 64 frames
+#: (6.4 periods at the scenes' save interval) keep a chunk's clipped last step
+#: below 1 % of the steps and the Python between chunks below 1 % of the time.
+CHUNK = 64
+
+
 def chunk_size(frames: int, values_per_frame: int, budget_bytes: float = 32e6) -> int:
-    """Save times per chunk: ``frames`` rounded up to a power of two, capped by
-    what fits in ``budget_bytes`` (rounded down to a power of two)."""
-    want = 1 << max(0, int(frames - 1).bit_length())
+    """Save times per chunk: :data:`CHUNK` whatever the run's length (a shorter run
+    pads its one chunk: one program for every length), at most what fits in
+    ``budget_bytes`` (a power of two)."""
+    want = CHUNK
     fits = max(1, int(budget_bytes // (8 * max(1, values_per_frame))))
     return max(1, min(want, 1 << (fits.bit_length() - 1)))
 

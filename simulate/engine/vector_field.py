@@ -35,7 +35,7 @@ from ..terms import assemble
 from .grids import FDGrid, SpectralGrid
 from .jaxconfig import jax, jnp
 
-__all__ = ["Values", "Problem", "tendencies", "stress_and_flux"]
+__all__ = ["Values", "Problem", "tendencies", "stress_and_flux", "node_flux"]
 
 #: The model's parameters as a pytree of (traced) scalars, named as in Parameters.
 Values = namedtuple("Values", PARAMETER_NAMES)
@@ -112,6 +112,26 @@ def _mechanics(problem, T, t, eps, g):
     P = T.stress(eps, g) - T.stress(0.0, 1.0)
     sigma, q, its = problem.grid.stress_flux(T.viscous(eps), T.mobility(eps), P, L, q_left)
     return sigma, q, q_left, its
+
+
+def node_flux(t, X, problem: Problem):
+    """``(q, iterations)``: the volume flux per reference area at the nodes [m/s]
+    (finite volumes: the faces averaged; the imposed inflow at a ``flow`` end, the
+    end face's flux at a held end, zero at a sealed one) and the stress solve's
+    iterations.  Saved with every frame of a run."""
+    _, q, q_left, its = stress_and_flux(problem, t, X)
+    grid = problem.grid
+    if isinstance(grid, SpectralGrid):
+        return q, its
+    if grid.periodic:
+        return 0.5 * (q + jnp.roll(q, 1)), its
+    inner = 0.5 * (q[1:] + q[:-1])
+    if q_left is not None:
+        first = q_left
+    else:
+        first = q[0] if grid.fixed_left else jnp.zeros(())
+    last = q[-1] if grid.fixed_right else jnp.zeros(())
+    return jnp.concatenate([first[None], inner, last[None]]), its
 
 
 def tendencies(t, X, problem: Problem):

@@ -56,9 +56,10 @@ def test_dense_output_has_its_order(method, order):
 
 
 def test_steps_are_not_clipped_to_the_save_times():
-    # 200 saves over a smooth solution: the step count is set by the tolerance only.
+    # 200 saves over a smooth solution: the step count is set by the tolerance only
+    # (within a chunk; chunk boundaries clip a step each: the next test).
     y0 = exact(0.0).reshape(1, 2, 1)
-    kw = dict(rtol=1e-8, atol=1e-12)
+    kw = dict(rtol=1e-8, atol=1e-12, chunk=256)
     few = integrate(scalar_rhs, y0, np.array([0.0, 0.5]), **kw)
     many = integrate(scalar_rhs, y0, np.linspace(0.0, 0.5, 201), **kw)
     assert many.steps[0] == few.steps[0] < 60

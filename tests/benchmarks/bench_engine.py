@@ -1,0 +1,151 @@
+"""The engine's targets (issue 11, section 4), measured side by side in one run.
+
+1. One 60-period Fig 3 run at the shipped scene's settings: the integration
+   (``work["wall_s"]``, compiled programs warm) against the baselines of
+   ``baseline_rhs.py`` (the same finite-volume equations, n = 128, handed to
+   ``scipy.integrate.solve_ivp`` LSODA at rtol 1e-6, in numpy and compiled with
+   numba); median of ``--repeat``, interleaved.
+2. The whole command a user types, ``simulate run fig3 -o X.npz --quiet``, with
+   a warm compilation cache (one run first), against the whole process of
+   ``numpy_baseline.py`` (the numpy baseline as a user's script: 60 periods,
+   LSODA, an ``.npz`` written); median of ``--repeat``, interleaved.
+3. Batches: the integration of 10 periods for M = 1, 8, 32, 128, 300 members
+   (seeds), per run, against one run alone.
+
+Command::
+
+    python tests/benchmarks/bench_engine.py [--repeat 5] [--quick]
+
+Not collected by pytest (the name does not start with ``test_``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from baseline_rhs import make_numba_rhs, make_numpy_rhs
+from bench_baselines import run_ivp
+
+HERE = Path(__file__).parent
+
+
+def _median(xs):
+    return statistics.median(xs)
+
+
+def single_run(repeat: int) -> dict:
+    from simulate.initial import initial_state
+    from simulate.run import build_solver, run
+    from simulate.scene import load_scene
+
+    scene = load_scene("fig3")
+    fd = load_scene("fig3", ['numerics.method="fd"', "numerics.n=128"])
+    p, L = fd.parameters, fd.tube.length_m
+    grid, solver = build_solver(fd)
+    y = initial_state(fd.initial, "periodic", grid, L)[0]
+    y0 = np.concatenate([y[0], y[1]])
+    t_end, save = fd.run.t_end_s, fd.run.save_every_s
+    baselines = {"numpy LSODA": make_numpy_rhs(p, 128, L)}
+    numba = make_numba_rhs(p, 128, L)
+    if numba is not None:
+        numba(0.0, y0)  # compile
+        baselines["numba LSODA"] = numba
+    nu = scene.numerics
+    print(f"scene fig3 as shipped: {nu.method}, n = {nu.n}, rtol {nu.rtol:g}, {nu.stepper}")
+    first = run(scene)
+    print(f"  first run in this process: compile {first.work['compile_s']:.2f} s")
+    walls = {"ours (fig3 scene)": [], **{k: [] for k in baselines}}
+    work = {}
+    for _ in range(repeat):
+        r = run(scene)
+        walls["ours (fig3 scene)"].append(r.work["wall_s"])
+        work = r.work
+        for name, f in baselines.items():
+            walls[name].append(run_ivp(f, y0, t_end, save, "LSODA", 1e-6)[1])
+    med = {k: _median(v) for k, v in walls.items()}
+    print(f"  ours: {work['steps']} steps ({work['rejected']} rejected), {work['nfev']} RHS")
+    for k, v in med.items():
+        print(f"  {k:22s} {v:8.4f} s  (median of {repeat})")
+    ours = med["ours (fig3 scene)"]
+    for k in baselines:
+        print(f"  ratio {k} / ours: {med[k] / ours:.2f}")
+    return med
+
+
+def whole_process(repeat: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ)
+        ours = ["simulate", "run", "fig3", "-o", f"{tmp}/ours.npz", "--quiet"]
+        base = [sys.executable, str(HERE / "numpy_baseline.py"), f"{tmp}/base.npz"]
+        subprocess.run(ours, check=True, env=env, capture_output=True)  # warm the cache
+        walls = {"simulate run fig3": [], "numpy baseline script": []}
+        for _ in range(repeat):
+            for name, cmd in (("simulate run fig3", ours), ("numpy baseline script", base)):
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, env=env, capture_output=True)
+                walls[name].append(time.perf_counter() - t0)
+    med = {k: _median(v) for k, v in walls.items()}
+    for k, v in med.items():
+        print(f"  {k:24s} {v:6.2f} s  (median of {repeat}, whole process)")
+    print(f"  ratio ours / baseline script: {med['simulate run fig3'] / med['numpy baseline script']:.2f}")
+    return med
+
+
+def batches(sizes) -> None:
+    from simulate.initial import initial_state
+    from simulate.run import build_solver
+    from simulate.scene import load_scene
+
+    for method in ("fd", "spectral"):
+        sc = load_scene("fig3", [f'numerics.method="{method}"', "numerics.n=128", "run.periods=10"])
+        grid, solver = build_solver(sc)
+        L = sc.tube.length_m
+        ts = np.arange(0.0, sc.run.t_end_s + 1e-6, sc.run.save_every_s)
+        per_run = {}
+        for M in sizes:
+            y0 = np.concatenate(
+                [
+                    initial_state(dataclasses.replace(sc.initial, seed=s), "periodic", grid, L)
+                    for s in range(M)
+                ]
+            )
+            solver.integrate(y0, ts, L=L, rtol=sc.numerics.rtol)  # compile
+            walls = [solver.integrate(y0, ts, L=L, rtol=sc.numerics.rtol).wall_s for _ in range(3)]
+            per_run[M] = _median(walls) / M
+        alone = per_run[sizes[0]]
+        cells = "  ".join(f"M={M}: {v * 1e3:.2f} ms" for M, v in per_run.items())
+        print(f"  {method:9s} per run  {cells}   alone / per run at M={sizes[-1]}: "
+              f"{alone / per_run[sizes[-1]]:.2f}")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="2 repeats, batches to 32")
+    args = ap.parse_args(argv)
+    repeat = 2 if args.quick else args.repeat
+    from simulate.provenance import code_commit, machine
+
+    print(f"date: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}")
+    print(f"machine: {machine()}")
+    print(f"code: {code_commit()}")
+    print("\n1. one 60-period Fig 3 run, integration only")
+    single_run(repeat)
+    print("\n2. the whole command, warm compilation cache")
+    whole_process(repeat)
+    print("\n3. batches, 10 periods, integration only")
+    batches((1, 8, 32) if args.quick else (1, 8, 32, 128, 300))
+
+
+if __name__ == "__main__":
+    main()
