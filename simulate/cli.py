@@ -24,6 +24,7 @@ import contextlib
 import importlib
 import json
 import os
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -161,6 +162,10 @@ def _print_summary(summary: dict, as_json: bool) -> None:
         print(f"{key:>28}: {value}")
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser(argv[0] if argv else None).parse_args(argv)
@@ -182,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as exc:
         print(f"simulate: error: {exc}", file=sys.stderr)
         return 2
+    if scene.resolution_warning:
+        print(f"simulate: warning: {scene.resolution_warning}", file=sys.stderr)
     from .initial import InitialStateError
     from .run import RunFailed, run
 
@@ -192,6 +199,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"simulate: error: {exc}", file=sys.stderr)
         return 2
     failure = None
+    # SIGTERM (a cluster's time limit) as Ctrl-C: the engine stops at the end of
+    # its chunk and the run keeps what it had computed (status "interrupted")
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         result = run(scene, progress=not args.quiet)
     except InitialStateError as exc:
@@ -199,10 +209,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except RunFailed as exc:
         result, failure = exc.result, exc
-    except KeyboardInterrupt:  # pragma: no cover - interactive
-        print("simulate: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # pragma: no cover - before the engine started
+        print("simulate: interrupted before the run started; nothing written", file=sys.stderr)
         return 130
     saved = _save(result, out, scene.name)
+    if result.status == "interrupted":
+        where = f"wrote what it had computed to {saved}" if saved else "could not save it"
+        hint = f'; continue it with --set \'initial.state="{saved}"\'' if saved else ""
+        print(f"simulate: {result.message}; {where}{hint}", file=sys.stderr)
+        return 130
     if failure is not None:
         where = f"wrote what it had computed to {saved}" if saved else "could not save it"
         print(f"simulate: run failed: {failure}; {where}", file=sys.stderr)

@@ -3,7 +3,7 @@ r"""Scenes: one TOML file that says everything about one run, validated at load 
 A scene has the sections below; every key is optional and every section too,
 so an empty file is a valid scene (a periodic tube of :math:`2\lambda_{lin}`,
 Gaussian noise of standard deviation 0.01 on the radius, 60 linear periods,
-spectral method, 128 points).  Lengths may be given in units of the linear
+finite volumes, 256 points).  Lengths may be given in units of the linear
 wavelength :math:`\lambda_{lin}` and times in linear periods
 :math:`2\pi/\omega`; both come from :func:`stability.spectrum.analyse`, computed
 once per load.  The dataclasses hold SI values only.
@@ -23,8 +23,10 @@ section         keys (default)
 [initial]       ``noise`` (0.01) or ``mode`` with ``amplitude`` (1e-6); ``seed`` (0);
                 ``noise_basis`` ("modes" or "white"); ``noise_modes`` (32)
 [run]           ``periods`` (60) or ``t_end_s``; ``save_every_s`` (period/10, else t_end/600)
-[numerics]      ``method`` ("spectral" if periodic, else "fd"); ``n`` (128); ``rtol`` (1e-6)
-                or ``dt_s`` (fixed steps); ``atol`` (1e-9); ``stepper`` ("dopri5");
+[numerics]      ``method`` ("fd", or "spectral" for a periodic tube); ``n`` (128 per
+                λ_lin of the tube); ``rtol`` (1e-5, relative to the deviation from the
+                uniform state) or ``dt_s`` (fixed steps); ``atol`` (1e-16);
+                ``stepper`` ("dopri5", "tsit5", "bs32");
                 ``regularisation`` ("cutoff" or "resolve"); ``cutoff_fraction`` (1.0)
 ==============  ==============================================================
 
@@ -223,6 +225,23 @@ class Scene:
     period_s: float | None
     omega_rad_per_s: float | None
     band_edge_k_per_m: float | None
+
+    @property
+    def resolution_warning(self) -> str | None:
+        """One line if ``[numerics] n`` gives fewer points per λ_lin than the
+        convergence study needs (:data:`simulate.scene_rules.MIN_POINTS_PER_LAMBDA`)."""
+        from .scene_rules import MIN_POINTS_PER_LAMBDA
+
+        if not self.lambda_lin_m:
+            return None
+        cells = self.numerics.n * self.lambda_lin_m / self.tube.length_m
+        if cells >= MIN_POINTS_PER_LAMBDA:
+            return None
+        return (
+            f"{self.name}: [numerics] n = {self.numerics.n} is {cells:.1f} points per "
+            f"lambda_lin on this tube, below the {MIN_POINTS_PER_LAMBDA} the convergence "
+            f"study needs (errors of eps above ~5 %); the default follows the tube"
+        )
 
     @property
     def model(self) -> Model:

@@ -209,7 +209,7 @@ def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scen
         _growth(_Table(where, "growth", s["growth"]), tube, units) if "growth" in data else None
     )
     run = _run(_Table(where, "run", s["run"]), units)
-    numerics = _numerics(_Table(where, "numerics", s["numerics"]), tube, run)
+    numerics = _numerics(_Table(where, "numerics", s["numerics"]), tube, run, units)
     initial = _initial(_Table(where, "initial", s["initial"]), numerics)
     return Scene(
         name=Path(source).stem,
@@ -298,14 +298,35 @@ def _run(r: _Table, units: _Units) -> Run:
     return Run(t_end_s=t_end, save_every_s=save)
 
 
-def _numerics(nu: _Table, tube: Tube, run: Run) -> Numerics:
+#: The default resolution: finite-volume cells per lambda_lin.  On the Fig 3 tube
+#: (L = 2 lambda_lin, 10 periods from a mode-3 start) n = 256 is 5.1e-3 from the
+#: model's converged run, n = 128 1.4e-2 (second order), the spectral solver at
+#: n = 128 1.3e-2 and at n = 192 5e-5 (its 2/3 rule then holds the cut-off band),
+#: and fd n = 256 costs 0.04 s per 10 periods against spectral n = 192's 0.10 s
+#: (docs/numerics.md, "Defaults").
+POINTS_PER_LAMBDA = 128
+#: Below this many points per lambda_lin an explicit n gets a warning: the
+#: finite-volume error of eps is then above ~5 %.
+MIN_POINTS_PER_LAMBDA = 32
+
+
+def default_n(length_m: float, lambda_lin_m: float | None) -> int:
+    """:data:`POINTS_PER_LAMBDA` per lambda_lin of the tube (even), at least 128
+    (the default noise's 32 modes need more than 64); 128 where the parameters
+    have no lambda_lin."""
+    if not lambda_lin_m:
+        return 128
+    return max(128, 2 * math.ceil(POINTS_PER_LAMBDA * length_m / lambda_lin_m / 2))
+
+
+def _numerics(nu: _Table, tube: Tube, run: Run, units: _Units) -> Numerics:
     periodic = tube.boundary == "periodic"
-    method = nu.choice("method", "spectral" if periodic else "fd", METHODS)
+    method = nu.choice("method", "fd", METHODS)
     if method == "spectral" and not periodic:
         raise nu.error(
             f'method = "spectral" needs boundary = "periodic", got {_fmt(tube.boundary)}'
         )
-    n = nu.integer("n", 128, low=8)
+    n = nu.integer("n", default_n(tube.length_m, units.lambda_lin_m), low=8)
     if method == "spectral" and n % 2:
         raise nu.error(f'n must be even for method = "spectral", got {n}')
     dt = None

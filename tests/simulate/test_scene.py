@@ -67,7 +67,7 @@ def test_fig3():
     assert s.tube.boundary == "periodic"
     assert s.tube.length_m == pytest.approx(2 * LAM, rel=1e-12)
     assert (s.initial.kind, s.initial.amplitude) == ("noise", 0.01)
-    assert (s.numerics.method, s.numerics.n) == ("spectral", 128)
+    assert (s.numerics.method, s.numerics.n) == ("fd", 256)  # the defaults
     assert s.run.t_end_s == pytest.approx(60 * T, rel=1e-12)
     assert s.flow is None and s.growth is None
 
@@ -129,8 +129,9 @@ def test_an_empty_file_is_the_default_scene(tmp_path):
     assert s.initial == scene_module.Initial("noise", 0.01, 0, 0, "modes", 32)
     assert s.run.t_end_s == pytest.approx(60 * T, rel=1e-12)
     assert s.run.save_every_s == pytest.approx(T / 10, rel=1e-12)
+    # finite volumes at 128 points per lambda_lin; tolerances relative to the deviation
     assert s.numerics == scene_module.Numerics(
-        "spectral", 128, 1e-6, 1e-9, None, "dopri5", "cutoff", 1.0
+        "fd", 256, 1e-5, 1e-16, None, "dopri5", "cutoff", 1.0
     )
     assert (s.lambda_lin_m, s.period_s, s.omega_rad_per_s) == (LAM, T, SPEC.omega_rad_per_s)
     assert s.band_edge_k_per_m == SPEC.stationary_band_edge_k_per_m
@@ -197,7 +198,7 @@ def test_effects_and_coupling():
 
 def test_fixed_steps_and_modes():
     s = scene_from_dict({"numerics": {"dt_s": 0.5, "stepper": "bs32", "n": 66}})
-    assert (s.numerics.dt_s, s.numerics.rtol, s.numerics.stepper) == (0.5, 1e-6, "bs32")
+    assert (s.numerics.dt_s, s.numerics.rtol, s.numerics.stepper) == (0.5, 1e-5, "bs32")
     s = scene_from_dict({"initial": {"mode": 3, "seed": 4}, "numerics": {"n": 32}})
     assert (s.initial.kind, s.initial.mode, s.initial.amplitude, s.initial.seed) == (
         "mode",
@@ -343,7 +344,7 @@ ERRORS = [
     ("[tube]\nlength = -1\n", "[tube] length must be > 0, got -1"),
     ("[tube]\nlength_m = 0\n", "[tube] length_m must be > 0, got 0"),
     ("[numerics]\nn = 4\n", "[numerics] n must be >= 8, got 4"),
-    ("[numerics]\nn = 127\n", "[numerics] n must be even"),
+    ('[numerics]\nmethod = "spectral"\nn = 127\n', "[numerics] n must be even"),
     ("[numerics]\nrtol = 0\n", "[numerics] rtol must be > 0"),
     ("[numerics]\nrtol = 1.5\n", "[numerics] rtol must be < 1"),
     ("[numerics]\natol = -1e-9\n", "[numerics] atol must be > 0"),
@@ -358,10 +359,10 @@ ERRORS = [
     ("[initial]\nnoise = 1.5\n", "[initial] noise must be < 1"),
     ("[initial]\nseed = -1\n", "[initial] seed must be >= 0"),
     ("[initial]\nmode = 0\n", "[initial] mode must be >= 1"),
-    ("[initial]\nmode = 64\n", "[initial] mode = 64 is not resolved by n = 128"),
+    ("[initial]\nmode = 128\n", "[initial] mode = 128 is not resolved by n = 256"),
     ("[initial]\nmode = 1\namplitude = 0\n", "[initial] amplitude must satisfy"),
     ("[initial]\nnoise_modes = 0\n", "[initial] noise_modes must be >= 1"),
-    ("[initial]\nnoise_modes = 64\n", "[initial] noise_modes = 64"),
+    ("[initial]\nnoise_modes = 128\n", "[initial] noise_modes = 128"),
     ("[numerics]\nn = 64\n", '[initial] noise_modes = 32 (noise_basis = "modes") is not resolved'),
     ("[initial]\namplitude = 0.01\n", "[initial] amplitude needs mode"),
     ('[tube]\nboundary = "flow"\n[flow]\nomega = -1\n', "[flow] omega must be >= 0"),
@@ -489,7 +490,7 @@ def test_override_errors_name_the_file_and_the_key():
     with pytest.raises(SceneError, match=r"^fig3\.toml: \[numerics\] n must be >= 8, got 4$"):
         load_scene("fig3", ["numerics.n=4"])
     with pytest.raises(SceneError, match=r'^fig3\.toml: \[numerics\] method = "spectral" needs'):
-        load_scene("fig3", ["tube.boundary=closed"])
+        load_scene("fig3", ['numerics.method="spectral"', "tube.boundary=closed"])
     with pytest.raises(SceneError, match=r"^fig3\.toml: unknown key \[numerics\] N;"):
         load_scene("fig3", ["numerics.N=4"])
     with pytest.raises(SceneError, match=r"^fig3\.toml: \[initial\] noise and mode"):
@@ -518,3 +519,16 @@ def test_a_model_the_linear_theory_cannot_handle_loads_in_si_units_only(tmp_path
     s = load_scene(path, ["tube.length_m=0.01", "run.t_end_s=60"])
     assert "diffusion" not in s.effects
     assert (s.lambda_lin_m, s.period_s, s.omega_rad_per_s, s.band_edge_k_per_m) == (None,) * 4
+
+
+@pytest.mark.parametrize("length,n", [(2.0, 256), (0.2, 128), (7.0, 896)])
+def test_the_default_resolution_follows_the_tube(length, n):
+    s = scene_from_dict({"tube": {"length": length}})
+    assert s.numerics.n == n and s.resolution_warning is None
+
+
+def test_a_coarse_explicit_grid_is_warned_about_in_one_line():
+    s = scene_from_dict({"tube": {"length": 20.0}, "numerics": {"n": 128}})
+    assert "6.4 points per lambda_lin" in s.resolution_warning
+    assert "\n" not in s.resolution_warning
+    assert scene_from_dict({"tube": {"length": 2.0}, "numerics": {"n": 66}}).resolution_warning is None
