@@ -45,7 +45,9 @@ def test_resolved_band_makes_fine_grids_stability_limited(quick):
     cs = _load()
     pts = {s["n"]: s for s in cs.stability_limited(quick) if s["regularisation"] == "resolve"}
     assert not pts[128]["stability_limited"]
-    # n = 512 without the cut-off: D k^2 at the grid scale sets the step (measured ratio 1.09,
-    # 5.6 times the steps of n = 128 at rtol 1e-4)
+    # n = 512 without the cut-off: D k^2 at the grid scale sets the step (measured with
+    # the JAX engine: 48 steps per period at rtol 1e-4 against 20 at n = 128, whose
+    # accuracy-limited steps are shorter than the numpy engine's 8.5 because rtol is now
+    # relative to the deviation from the uniform state; the numpy engine had 5.6 times)
     assert pts[512]["stability_limited"]
-    assert pts[512]["steps_per_period"][0] > 3 * pts[128]["steps_per_period"][0]
+    assert pts[512]["steps_per_period"][0] > 2 * pts[128]["steps_per_period"][0]
