@@ -120,6 +120,7 @@ def node_flux(t, X, problem: Problem):
     end face's flux at a held end, zero at a sealed one) and the stress solve's
     iterations.  Saved with every frame of a run."""
     _, q, q_left, its = stress_and_flux(problem, t, X)
+    its = jnp.asarray(its, float)  # diffrax fills unreached saves with inf
     grid = problem.grid
     if isinstance(grid, SpectralGrid):
         return q, its
