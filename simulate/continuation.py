@@ -153,7 +153,7 @@ def discretisation(scene, L: float, n: int) -> Discretisation:
     """The dense operators of the scene's spectral solver with ``n`` points at ``L``."""
     from .run import build_solver
 
-    grid, solver = build_solver(scene, n)
+    grid, solver = build_solver(scene, n, method="spectral")
     return discretise(solver.terms, grid, L)
 
 

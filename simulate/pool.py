@@ -33,6 +33,7 @@ no faster than workers free up, so a broken pool takes no queued task with it.
 from __future__ import annotations
 
 import ctypes
+import importlib
 import multiprocessing
 import os
 import signal
@@ -77,10 +78,16 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
         while todo or running:
             if pool is None:
                 pool = _Pool(min(workers, len(todo) + len(running)))
+            broken = False
             while todo and len(running) < workers:
                 i = todo.popleft()
-                running[pool.submit(i, fn, tasks[i])] = i
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
+                try:
+                    running[pool.submit(i, fn, tasks[i])] = i
+                except BrokenProcessPool:  # a worker died since the last wait
+                    todo.appendleft(i)
+                    broken = True
+                    break
+            done = set() if broken else wait(running, return_when=FIRST_COMPLETED)[0]
             lost = []
             for future in done:
                 i = running.pop(future)
@@ -91,7 +98,7 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
                     raise exc  # Ctrl-C reached the worker too: an interruption, not a failure
                 else:
                     yield i, exc if exc is not None else future.result()
-            if not lost:
+            if not lost and not broken:
                 continue
             # Every task still in the pool fails now or soon: all go back to the
             # queue, first, and a task whose worker died counts an attempt.
@@ -135,7 +142,13 @@ class _Pool:
         self.processes: list = []
 
     def submit(self, i: int, fn: Callable, args: tuple) -> Future:
-        future = self.executor.submit(_tracked, i, fn, args)
+        # a worker spawned now starts with Ctrl-C ignored (kept across exec), so it
+        # cannot take one while it imports, before its initializer runs
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            future = self.executor.submit(_tracked, i, fn, args)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         # the workers submit started (all at the first under fork, one by one under
         # spawn), kept here because a shutdown drops the executor's own list
         for process in (getattr(self.executor, "_processes", None) or {}).values():
@@ -190,9 +203,19 @@ _slots = None
 
 
 def _start_worker(parent: int, slots, counter) -> None:
-    """Pool initializer: bind to ``parent``, take a slot, record this pid."""
+    """Pool initializer: bind to ``parent``, take a slot, record this pid.
+
+    Ctrl-C is the command's: it reaches the whole process group, and a worker
+    that took it would print a traceback; the command stops its workers itself.
+    """
     global _slot, _slots
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     bind_to_parent(parent)
+    # a module each worker imports first, named by the environment (spawned workers
+    # share nothing else with the command: the fault-injection tests patch here)
+    hook = os.environ.get("ACTIVE_TUBE_WORKER_INIT")
+    if hook:
+        importlib.import_module(hook)
     with counter.get_lock():
         _slot, counter.value = counter.value, counter.value + 1
     _slots = slots

@@ -169,9 +169,13 @@ def solver_for(
     )
 
 
-def build_solver(scene, n: int | None = None) -> tuple[SpectralGrid | FDGrid, Solver]:
-    """``(grid, solver)`` for ``scene`` with ``n`` points (default: the scene's)."""
-    grid = SOLVERS[scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
+def build_solver(
+    scene, n: int | None = None, *, method: str | None = None
+) -> tuple[SpectralGrid | FDGrid, Solver]:
+    """``(grid, solver)`` for ``scene`` with ``n`` points and ``method`` (default:
+    the scene's; the travelling-wave code asks for ``"spectral"``, its dense
+    operators being Fourier ones)."""
+    grid = SOLVERS[method or scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
     tube, growth, flow = scene.tube, scene.growth, scene.flow
     area = math.pi * scene.parameters.a**2
     solver = solver_for(

@@ -287,7 +287,7 @@ def start_from_simulation(
     """
     from .run import build_solver
 
-    grid, solver = build_solver(scene, n)
+    grid, solver = build_solver(scene, n, method="spectral")
     disc = discretise(solver.terms, grid, L)
     mode, _ = linear_travelling_mode(disc, 1, direction)
     Y0 = disc.projector @ (1.0 + 2 * amplitude * mode).T

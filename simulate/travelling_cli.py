@@ -112,10 +112,10 @@ def main(args) -> int:
         if not args.start_periods > 0:
             raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
         scene = load_scene(args.scene, args.overrides)
-        if scene.tube.boundary != "periodic" or scene.numerics.method != "spectral":
+        if scene.tube.boundary != "periodic":
             raise _BadInput(
-                f'{scene.name}: travelling waves need [tube] boundary = "periodic" and [numerics] '
-                f'method = "spectral", got {scene.tube.boundary!r} and {scene.numerics.method!r}'
+                f'{scene.name}: travelling waves need [tube] boundary = "periodic", '
+                f"got {scene.tube.boundary!r}"
             )
         if scene.lambda_lin_m is None:
             raise _BadInput(

@@ -14,7 +14,7 @@ from simulate.moving_frame import moving_frame_jacobian
 from simulate.scene import load_scene
 from simulate.travelling import Wave, newton, stability, start_from_simulation
 
-SCENE = load_scene("fig3", ["tube.length=1.0"])
+SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 
 

@@ -15,7 +15,7 @@ from simulate.moving_frame import eigen, spectrum
 from simulate.scene import load_scene
 from simulate.travelling import newton, start_from_simulation
 
-SCENE = load_scene("fig3", ["tube.length=1.0"])
+SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 
 

@@ -75,6 +75,20 @@ def alive_in_group(pgid: int) -> list[int]:
     return out
 
 
+def workers_in_group(pgid: int) -> list[int]:
+    """The pool workers of group ``pgid`` (spawned: their command lines say so; the
+    multiprocessing resource tracker, also spawned, is not a worker)."""
+    out = []
+    for pid in alive_in_group(pgid):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmd:
+            out.append(pid)
+    return out
+
+
 def wait_gone(pgid: int, timeout: float = 10.0) -> list[int]:
     deadline = time.monotonic() + timeout
     while (left := alive_in_group(pgid)) and time.monotonic() < deadline:
@@ -276,9 +290,9 @@ def test_a_killed_command_leaves_no_worker_behind(tmp_path):
     args = ["ensemble", "fig3", "--seeds", "2", "-o", "out", "--set", "run.periods=400"]
     p = start([*args, "--workers", "1", "--quiet"], tmp_path)
     deadline = time.monotonic() + 30
-    while len(alive_in_group(p.pid)) < 2 and time.monotonic() < deadline:
+    while not workers_in_group(p.pid) and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert len(alive_in_group(p.pid)) == 2  # the command and its worker
+    assert len(workers_in_group(p.pid)) == 1  # the command's one worker
     time.sleep(0.5)  # integrating
     p.kill()
     p.communicate()
@@ -299,22 +313,16 @@ def test_a_second_writer_is_refused(tmp_path, monkeypatch):
     run_ensemble("mode", [0], tmp_path, overrides=SHORT, workers=0, progress=False)
 
 
-def _dies_on(seeds, marker=None):
-    """``run``, but the worker process kills itself on these seeds (only the
-    first time if ``marker``, a file that remembers it did)."""
-
-    def patched(scene, **kwargs):
-        if scene.initial.seed in seeds and not (marker and marker.exists()):
-            if marker:
-                marker.touch()
-            os.kill(os.getpid(), signal.SIGKILL)
-        return run(scene, **kwargs)
-
-    return patched
+def _workers_die_on(monkeypatch, seeds, marker=None):
+    """Make spawned pool workers kill themselves on ``seeds`` (tests/simulate/dying_worker.py,
+    imported by each worker through ACTIVE_TUBE_WORKER_INIT)."""
+    monkeypatch.setenv("ACTIVE_TUBE_WORKER_INIT", "tests.simulate.dying_worker")
+    monkeypatch.setenv("ACTIVE_TUBE_TEST_DIE_ON", ",".join(map(str, seeds)))
+    monkeypatch.setenv("ACTIVE_TUBE_TEST_DIE_MARKER", str(marker or ""))
 
 
 def test_a_pool_worker_killed_mid_batch_has_its_run_retried(tmp_path, monkeypatch):
-    monkeypatch.setattr(task, "run", _dies_on({2}, tmp_path / "died-once"))  # forked: inherited
+    _workers_die_on(monkeypatch, {2}, tmp_path / "died-once")
     out = tmp_path / "out"
     entries = run_ensemble("mode", range(5), out, overrides=SHORT, workers=2, members=1,
                            progress=False)  # fmt: skip
@@ -325,7 +333,7 @@ def test_a_pool_worker_killed_mid_batch_has_its_run_retried(tmp_path, monkeypatc
 def test_a_run_whose_worker_always_dies_fails_with_the_cause_and_the_others_finish(
     tmp_path, monkeypatch
 ):
-    monkeypatch.setattr(task, "run", _dies_on({1}))
+    _workers_die_on(monkeypatch, {1})
     entries = run_ensemble("mode", range(4), tmp_path, overrides=SHORT, workers=2, members=1,
                            progress=False)  # fmt: skip
     assert [e["status"] for e in entries] == ["ok", "failed", "ok", "ok"]
@@ -427,7 +435,7 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
         deadline, seen, was = time.monotonic() + 60, 0, False
         while time.monotonic() < deadline and p.poll() is None:
             if pattern is None:
-                if len(alive_in_group(p.pid)) >= 2:  # the worker is up
+                if workers_in_group(p.pid):  # the worker is up
                     time.sleep(rng.uniform(0.0, 1.5))
                     break
             else:  # a .part of this launch (not a stale one) appearing

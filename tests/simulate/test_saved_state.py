@@ -29,10 +29,13 @@ def test_a_continued_run_is_the_longer_run(tmp_path):
 
 
 def test_a_state_is_resampled_to_another_grid(tmp_path):
-    spectral = ["numerics.n=64", "initial.noise_modes=8", "run.periods=1"]
+    method = 'numerics.method="spectral"'
+    spectral = [method, "numerics.n=64", "initial.noise_modes=8", "run.periods=1"]
     first = run(load_scene("fig3", spectral))
     saved = first.save(tmp_path / "s.npz")
-    finer = load_scene("fig3", ["numerics.n=128", "run.periods=0.1", f'initial.state="{saved}"'])
+    finer = load_scene(
+        "fig3", [method, "numerics.n=128", "run.periods=0.1", f'initial.state="{saved}"']
+    )
     start = run(finer).eps[0]
     # the Fourier interpolant holds the coarse nodes (every other fine node)
     np.testing.assert_allclose(start[::2], first.eps[-1], atol=1e-12)

@@ -24,7 +24,7 @@ from simulate.scene import load_scene
 from simulate.travelling import Wave, newton, shift, stability, start_from_simulation
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENE = load_scene("fig3", ["tube.length=1.0"])
+SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1")
 
