@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     saved = _save(result, out, scene.name)
     if result.status == "interrupted":
         where = f"wrote what it had computed to {saved}" if saved else "could not save it"
-        hint = f'; continue it with --set \'initial.state="{saved}"\'' if saved else ""
+        hint = f"; continue it with --set 'initial.state=\"{saved}\"'" if saved else ""
         print(f"simulate: {result.message}; {where}{hint}", file=sys.stderr)
         return 130
     if failure is not None:

@@ -201,7 +201,10 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
                 status[i] = "failed"
                 message[i] = _failure_message(res, row, grid, length, nu)
             elif res.interrupted:
-                status[i], message[i] = "interrupted", f"interrupted at t = {seg_t[saved - 1]:.6g} s"
+                status[i], message[i] = (
+                    "interrupted",
+                    f"interrupted at t = {seg_t[saved - 1]:.6g} s",
+                )
             else:
                 survivors.append((row, saved))
         live = [live[row] for row, _ in survivors]
@@ -221,7 +224,9 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
         total, count = iterations[i]
         work[i]["solve_iterations"] = float(total / count) if count else 0.0
         results.append(
-            _result(sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i])
+            _result(
+                sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i]
+            )
         )
     return results
 

@@ -18,14 +18,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from stability.model import EFFECTS, validate_effects
+from stability.parameters import Parameters
+
 from .engine.grids import FDGrid, SpectralGrid
 from .engine.integrate import Integration, integrate
 from .engine.jaxconfig import jax, jnp
 from .engine.vector_field import Problem, stress_and_flux, tendencies, values
 from .terms import Terms, assemble
-
-from stability.model import EFFECTS, validate_effects
-from stability.parameters import Parameters
 
 __all__ = ["SOLVERS", "Solver", "build_solver", "solver_for", "k_cut"]
 
@@ -102,7 +102,9 @@ class Solver:
         M = y.shape[0]
         t = np.broadcast_to(np.asarray(t, dtype=float).reshape(-1), (M,))
         L = np.broadcast_to(np.asarray(L, dtype=float).reshape(-1), (M,))
-        out = _batched_tendencies(self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L))
+        out = _batched_tendencies(
+            self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L)
+        )
         return np.asarray(out)
 
     def with_grid(self, **changes) -> Solver:

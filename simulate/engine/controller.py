@@ -46,7 +46,8 @@ def pi_gains(q: float, beta: float = 0.08) -> tuple[float, float]:
     oscillate about it (44 rejections in 306 attempts over 10 periods at rtol
     1e-6, against 12 in 301 with 0.08; measured 2026-12-16).
 
-    Hairer: :math:`h_{n+1}=h_n\\,0.9\\,\\mathrm{err}_n^{-1/q+0.75\\beta}\\mathrm{err}_{n-1}^{\\beta}`;
+    Hairer:
+    :math:`h_{n+1}=h_n\\,0.9\\,\\mathrm{err}_n^{-1/q+0.75\\beta}\\mathrm{err}_{n-1}^{\\beta}`;
     diffrax: :math:`h_{n+1}=h_n\\,0.9\\,\\mathrm{err}_n^{-(p+i)/q}\\mathrm{err}_{n-1}^{p/q}`
     with the error order ``q``.
     """
@@ -133,7 +134,9 @@ class FieldController(diffrax.AbstractAdaptiveStepSizeController):
 
     def init(self, terms, t0, t1, y0, dt0, args, func, error_order):
         if dt0 is None:
-            dt0 = jax.lax.stop_gradient(self.first_step(terms, t0, y0, args, func, self.pid.error_order))
+            dt0 = jax.lax.stop_gradient(
+                self.first_step(terms, t0, y0, args, func, self.pid.error_order)
+            )
         return t0 + dt0, fresh_state(jnp.asarray(dt0))
 
     def adapt_step_size(self, t0, t1, y0, y1_candidate, args, y_error, error_order, state):

@@ -65,6 +65,7 @@ METHODS: dict[str, Method] = {
     "bs32": Method("bs32", diffrax.Bosh3, q=3, stages=3),
 }
 
+
 @dataclass
 class Integration:
     """Saved states and what happened to each member.
@@ -118,7 +119,25 @@ def _controller(method: Method, rtol, atol, t_end, dtmin):
 
 
 @jax.jit(static_argnames=("f", "observe", "method", "fixed", "floor", "max_steps"))
-def _chunk(X0, t0, t1, ts, args, rtol, atol, dt0, state, dtmin, *, f, observe, method, fixed, floor, max_steps):
+def _chunk(
+    X0,
+    t0,
+    t1,
+    ts,
+    args,
+    rtol,
+    atol,
+    dt0,
+    state,
+    dtmin,
+    *,
+    f,
+    observe,
+    method,
+    fixed,
+    floor,
+    max_steps,
+):
     """One chunk for every member: saves at ``ts``, the end state and the counts.
 
     A member with ``dt0 <= 0`` starts here: its first step from Hairer's
@@ -249,8 +268,19 @@ def integrate(
     if chunk is None:
         chunk = chunk_size(n_save - 1, X0[0].size * M)
     res = Integration(
-        t_save, out, status, message, saved, steps, rejected, np.zeros(M, dtype=int),
-        np.full(M, np.nan), np.full(M, np.nan), np.full(M, np.nan), t_stop, stop,
+        t_save,
+        out,
+        status,
+        message,
+        saved,
+        steps,
+        rejected,
+        np.zeros(M, dtype=int),
+        np.full(M, np.nan),
+        np.full(M, np.nan),
+        np.full(M, np.nan),
+        t_stop,
+        stop,
     )
     if n_save < 2 or M == 0:
         return res
@@ -278,11 +308,23 @@ def integrate(
             pad = chunk - len(ts)  # the last chunk: repeat its end (same shapes)
             ts_c = np.concatenate([ts, np.full(pad, ts[-1])]) if pad else ts
             call_args = (
-                X, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts_c), args, rtol_j, atol_j,
-                jnp.asarray(h), state, dtmin,
+                X,
+                jnp.asarray(t0),
+                jnp.asarray(t1),
+                jnp.asarray(ts_c),
+                args,
+                rtol_j,
+                atol_j,
+                jnp.asarray(h),
+                state,
+                dtmin,
             )
             static = dict(
-                f=f, observe=observe, method=method, fixed=fixed, floor=radius_floor,
+                f=f,
+                observe=observe,
+                method=method,
+                fixed=fixed,
+                floor=radius_floor,
                 max_steps=max_steps,
             )
             if chunk_fn is None:
@@ -309,7 +351,8 @@ def integrate(
                 out[i, i0 + 1 : i0 + 1 + n_ok] = ys[i, :n_ok]
                 if observed is not None:
                     for o_all, o in zip(
-                        jax.tree_util.tree_leaves(observed), jax.tree_util.tree_leaves(obs),
+                        jax.tree_util.tree_leaves(observed),
+                        jax.tree_util.tree_leaves(obs),
                         strict=True,
                     ):
                         o_all[i, i0 + 1 : i0 + 1 + n_ok] = o[i, :n_ok]

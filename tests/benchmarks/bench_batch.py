@@ -18,12 +18,12 @@ import statistics
 import time
 
 import numpy as np
+from simulate.stepper import integrate
 
 from simulate.initial import initial_state
 from simulate.provenance import machine
 from simulate.run import build_solver
 from simulate.scene import load_scene
-from simulate.stepper import integrate
 
 
 def one(scene, M: int) -> tuple[float, int]:

@@ -29,12 +29,12 @@ import time
 import numpy as np
 from baseline_rhs import make_numba_rhs, make_numpy_rhs
 from bench_baselines import run_ivp
+from simulate.stepper import integrate
 
 from simulate.initial import initial_state
 from simulate.provenance import code_commit, machine
 from simulate.run import build_solver, run
 from simulate.scene import load_scene
-from simulate.stepper import integrate
 
 OURS_RTOL = 3.16e-6
 LSODA_RTOL = 1e-6

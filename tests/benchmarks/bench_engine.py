@@ -97,7 +97,8 @@ def whole_process(repeat: int) -> dict:
     med = {k: _median(v) for k, v in walls.items()}
     for k, v in med.items():
         print(f"  {k:24s} {v:6.2f} s  (median of {repeat}, whole process)")
-    print(f"  ratio ours / baseline script: {med['simulate run fig3'] / med['numpy baseline script']:.2f}")
+    ratio = med["simulate run fig3"] / med["numpy baseline script"]
+    print(f"  ratio ours / baseline script: {ratio:.2f}")
     return med
 
 
@@ -124,8 +125,10 @@ def batches(sizes) -> None:
             per_run[M] = _median(walls) / M
         alone = per_run[sizes[0]]
         cells = "  ".join(f"M={M}: {v * 1e3:.2f} ms" for M, v in per_run.items())
-        print(f"  {method:9s} per run  {cells}   alone / per run at M={sizes[-1]}: "
-              f"{alone / per_run[sizes[-1]]:.2f}")
+        print(
+            f"  {method:9s} per run  {cells}   alone / per run at M={sizes[-1]}: "
+            f"{alone / per_run[sizes[-1]]:.2f}"
+        )
 
 
 def main(argv=None) -> None:

@@ -56,9 +56,10 @@ def _classes(eps: np.ndarray, ts: np.ndarray, period: float) -> list[str]:
 
 def ours_chunk(args):
     method, periods, rtol, seeds = args
+    from simulate.stepper import integrate
+
     from simulate.initial import initial_state
     from simulate.run import build_solver
-    from simulate.stepper import integrate
 
     scene = _scene(method, periods, rtol)
     grid, rhs = build_solver(scene)

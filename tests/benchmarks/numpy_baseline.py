@@ -26,8 +26,16 @@ N, SEED, NOISE, MODES = 128, 0, 0.01, 32
 
 def main() -> None:
     p = SimpleNamespace(
-        mu=1.5e-3, a=100e-6, E=10.0, eta=240.0, kappa=1000.0, sigma0=30.0,
-        D=3.33e-10, d_c=100e-6 / 192, eps_c=0.3, eps_sigma=2.0,
+        mu=1.5e-3,
+        a=100e-6,
+        E=10.0,
+        eta=240.0,
+        kappa=1000.0,
+        sigma0=30.0,
+        D=3.33e-10,
+        d_c=100e-6 / 192,
+        eps_c=0.3,
+        eps_sigma=2.0,
     )
     L = 2 * LAMBDA_LIN
     xi = np.arange(N) / N
@@ -44,8 +52,9 @@ def main() -> None:
     f = make_numpy_rhs(p, N, L)
     t_end = 60 * PERIOD
     ts = np.linspace(0.0, t_end, 601)
-    sol = solve_ivp(f, (0.0, t_end), np.concatenate([A, A]), "LSODA", t_eval=ts, rtol=1e-6,
-                    atol=1e-9)
+    sol = solve_ivp(
+        f, (0.0, t_end), np.concatenate([A, A]), "LSODA", t_eval=ts, rtol=1e-6, atol=1e-9
+    )
     np.savez_compressed(sys.argv[1], t=sol.t, eps=np.sqrt(sol.y[:N].T) - 1, g=sol.y[N:].T)
 
 

@@ -52,11 +52,7 @@ def test_an_interrupted_run_keeps_its_frames_and_continues_to_the_same_state(tmp
     monkeypatch.undo()
     saved = part.save(tmp_path / "part.npz")
     rest = float(whole.t[-1] - part.t[-1])
-    cont = run(
-        load_scene(
-            "fig3", GRID + [f'initial.state="{saved}"', f"run.t_end_s={rest!r}"]
-        )
-    )
+    cont = run(load_scene("fig3", GRID + [f'initial.state="{saved}"', f"run.t_end_s={rest!r}"]))
     err = np.linalg.norm(cont.eps[-1] - whole.eps[-1]) / np.linalg.norm(whole.eps[-1])
     # the continued run restarts its step control at the cut: a difference at the
     # tolerance's level (rtol 1e-5 of the deviation; measured 4e-6)

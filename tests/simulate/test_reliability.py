@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from simulate import cli, store, task
+from simulate import cli, store
 from simulate.ensemble import run_ensemble
 from simulate.run import run
 from simulate.scene import load_scene

@@ -531,4 +531,6 @@ def test_a_coarse_explicit_grid_is_warned_about_in_one_line():
     s = scene_from_dict({"tube": {"length": 20.0}, "numerics": {"n": 128}})
     assert "6.4 points per lambda_lin" in s.resolution_warning
     assert "\n" not in s.resolution_warning
-    assert scene_from_dict({"tube": {"length": 2.0}, "numerics": {"n": 66}}).resolution_warning is None
+    assert (
+        scene_from_dict({"tube": {"length": 2.0}, "numerics": {"n": 66}}).resolution_warning is None
+    )

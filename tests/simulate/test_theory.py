@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from scipy.linalg import expm
 
 from simulate.engine.grids import FDGrid, SpectralGrid
@@ -134,8 +133,11 @@ def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, a
     # decaying modes whose exponential overflows in scaling and squaring)
     x = 2 * np.pi * grid.nodes(np.array([L]))[0] / L
     zero = np.zeros_like(x)
-    B = np.stack([np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]] + [
-        np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]], axis=1)
+    B = np.stack(
+        [np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]]
+        + [np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]],
+        axis=1,
+    )
     Bp = np.linalg.pinv(B)
     assert np.abs(J @ B - B @ (Bp @ J @ B)).max() < 1e-9 * np.abs(J @ B).max()
     X = B @ (expm(Bp @ J @ B * r.t[-1]) @ (Bp @ X0))
