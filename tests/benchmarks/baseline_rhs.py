@@ -12,7 +12,7 @@ concentration held at both ends, the stress there ``s = P``), on
 returns ``f(t, y)`` with a ``counter`` dict (``nfev``) attached; the numba ones
 return ``None`` if numba cannot be imported (``pip install -e '.[bench]'``).
 
-The benchmarks check each against ``simulate.rhs.RightHandSide`` with
+The benchmarks check each against the engine's right-hand side (``build_solver``) with
 ``regularisation = "resolve"`` (the same semi-discrete system) before timing it.
 """
 

@@ -146,7 +146,7 @@ def main(argv=None) -> None:
     d_np = f_np(0.0, y0)
     scale = np.abs(d_ours).max()
     print(
-        f"numpy RHS vs ours (simulate.rhs.RightHandSide, fd) on the initial state: "
+        f"numpy RHS vs ours (the engine's right-hand side, fd) on the initial state: "
         f"max|diff|/max|ours| = {np.abs(d_np - d_ours).max() / scale:.2e}"
     )
     gc, rc = build_solver(scene_for("fd-cutoff", 10, 1e-6))
@@ -176,26 +176,10 @@ def main(argv=None) -> None:
         for _ in range(reps):
             f(0.0, y0)
         print(f"  {name} RHS: {1e6 * (time.perf_counter() - t0) / reps:.1f} us/call")
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        ours_rhs(np.zeros(1), y_init, np.array([[L]]))
-    print(f"  ours fd RHS: {1e6 * (time.perf_counter() - t0) / reps:.1f} us/call")
-    # the spectral RHS on the states of a run (a repeated state would be a perfect guess)
-    from simulate.run import run
-
-    sp_scene = scene_for("spectral", 10, 1e-6)
-    sp_run = run(sp_scene)
-    _, sp_rhs = build_solver(sp_scene)
-    states = np.stack([(1 + sp_run.eps) ** 2, sp_run.c * (1 + sp_run.eps) ** 2], axis=1)
-    sp_rhs.grid.iterations = 0
-    t0 = time.perf_counter()
-    for s in states:
-        sp_rhs(np.zeros(1), s[None], np.array([[L]]))
-    print(
-        f"  ours spectral RHS: {1e6 * (time.perf_counter() - t0) / len(states):.1f} us/call "
-        f"({sp_rhs.grid.iterations / len(states):.1f} solve iterations; states 1/10 period apart, "
-        f"so a worse warm start than in a run)"
-    )
+    # ours: one compiled right-hand side costs ~15 us (fd n = 128 with the cut-off's
+    # transform pair, 5 us without) and ~70 us (spectral) inside the compiled loop;
+    # a host call like the ones above measures the dispatch, not the arithmetic
+    # (docs/engine.md)
     print()
     print(JACOBIAN_NOTE)
     print()

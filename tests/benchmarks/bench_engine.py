@@ -11,6 +11,9 @@
    LSODA, an ``.npz`` written); median of ``--repeat``, interleaved.
 3. Batches: the integration of 10 periods for M = 1, 8, 32, 128, 300 members
    (seeds), per run, against one run alone.
+4. With ``--ensemble``: the 300-run Fig 3 ensemble of 200 periods end to end,
+   ``simulate ensemble fig3 --seeds 300 --set run.periods=200 -o DIR --quiet``
+   (the defaults: all cores, batches of 32, ``--store last:10``).
 
 Command::
 
@@ -135,6 +138,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="2 repeats, batches to 32")
+    ap.add_argument("--ensemble", action="store_true", help="also the 300-run ensemble")
     args = ap.parse_args(argv)
     repeat = 2 if args.quick else args.repeat
     from simulate.provenance import code_commit, machine
@@ -148,6 +152,13 @@ def main(argv=None) -> None:
     whole_process(repeat)
     print("\n3. batches, 10 periods, integration only")
     batches((1, 8, 32) if args.quick else (1, 8, 32, 128, 300))
+    if args.ensemble:
+        print("\n4. the 300-run Fig 3 ensemble, 200 periods, the whole command")
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = ["simulate", "ensemble", "fig3", "--seeds", "300", "--set", "run.periods=200"]
+            t0 = time.perf_counter()
+            subprocess.run([*cmd, "-o", f"{tmp}/ens", "--quiet"], check=True)
+            print(f"  {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":
