@@ -133,7 +133,8 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
 
     frames: list[list[np.ndarray]] = [[] for _ in range(M)]
     fluxes: list[list[np.ndarray]] = [[] for _ in range(M)]  # q at the nodes, per frame
-    iterations = [np.zeros(2) for _ in range(M)]  # the stress solve's, summed; frames
+    # the stress solve's iterations at the saved frames, summed, and the frames
+    solve_its, solve_frames = np.zeros(M), np.zeros(M, dtype=int)
     times: list[list[float]] = [[] for _ in range(M)]
     status, message = ["ok"] * M, [""] * M
     work = [
@@ -196,7 +197,8 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
                 frames[i].append(1.0 + res.y[row, j])
                 fluxes[i].append(q[row, j])
                 times[i].append(seg_t[j])
-            iterations[i] += float(np.nansum(its[row, :saved])), saved
+            solve_its[i] += float(np.nansum(its[row, :saved]))
+            solve_frames[i] += saved
             if res.status[row] != "ok":
                 status[i] = "failed"
                 message[i] = _failure_message(res, row, grid, length, nu)
@@ -221,8 +223,8 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             "dt_mean_s": float(h_sum[i] / h_count[i]) if chose else None,
             "dt_max_s": float(h_max[i]) if chose else None,
         }
-        total, count = iterations[i]
-        work[i]["solve_iterations"] = float(total / count) if count else 0.0
+        count = solve_frames[i]
+        work[i]["solve_iterations"] = float(solve_its[i] / count) if count else 0.0
         results.append(
             _result(
                 sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i]
