@@ -87,7 +87,10 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
                     todo.appendleft(i)
                     broken = True
                     break
-            done = set() if broken else wait(running, return_when=FIRST_COMPLETED)[0]
+            # after a break seen at submit, the tasks in flight still end with the
+            # pool's BrokenProcessPool (once its manager has reaped the dead worker, so
+            # the post-mortem below can name the cause): wait for them as usual
+            done = wait(running, return_when=FIRST_COMPLETED)[0] if running else set()
             lost = []
             for future in done:
                 i = running.pop(future)
@@ -166,8 +169,7 @@ class _Pool:
         slot = {self.slots[k]: self.slots[k + 1] for k in range(0, len(self.slots), 2)}
         culprits, causes = [], []
         for process in self.processes:
-            process.join(timeout=5)
-            code = process.exitcode
+            code = _exit_code(process)
             if code in (None, 0, -signal.SIGTERM):  # alive, or terminated by the pool
                 continue
             causes.append(_death(code))
@@ -229,6 +231,23 @@ def _tracked(i: int, fn: Callable, args: tuple):
         return fn(*args)
     finally:
         _slots[2 * _slot + 1] = -1
+
+
+def _exit_code(process, timeout: float = 5.0):
+    """``process``'s exit code once it has ended (None if still alive after ``timeout``).
+
+    The executor's manager thread reaps dead workers too: when it wins the race,
+    our ``join`` finds no child to wait for and ``exitcode`` reads None for a
+    moment, until the manager's wait stores the code in the shared object (seen:
+    a worker killed by SIGKILL reported as alive, its cause lost)."""
+    from multiprocessing.connection import wait as wait_ready
+
+    if not wait_ready([process.sentinel], timeout):
+        return None  # alive
+    deadline = time.monotonic() + timeout
+    while process.exitcode is None and time.monotonic() < deadline:
+        process.join(timeout=0.01)
+    return process.exitcode
 
 
 def bind_to_parent(parent: int) -> None:
