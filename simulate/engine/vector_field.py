@@ -25,7 +25,6 @@ rejects the step, instead of the stress solve failing.
 
 from __future__ import annotations
 
-import dataclasses
 from collections import namedtuple
 from dataclasses import dataclass
 
@@ -157,8 +156,3 @@ def tendencies(t, X, problem: Problem):
         F = -diffusive if F is None else F - diffusive
     dX = grid.tendencies(q, T.reaction(eps, g), F, L, q_left, chem_left)
     return jnp.where(bad, jnp.nan, dX)
-
-
-def replace(problem: Problem, **changes) -> Problem:
-    """A copy of ``problem`` with ``changes`` (``grid=``, ``L0=``, ...)."""
-    return dataclasses.replace(problem, **changes)
