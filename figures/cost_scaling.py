@@ -22,7 +22,7 @@ What it shows
     amplitude, so the step sizes are those of a saturated pattern; a check
     against 60 periods of the Fig 3 scene is in ``docs/work_precision.md``),
     6 noise modes per λ_lin (n = 32 holds 12), seed 0, one save at the end.  Median of
-    ``--repeat`` (3) runs of :func:`simulate.run.run`, the repeats as whole
+    ``--repeat`` (3) runs of :func:`simulate.runs.runner.run`, the repeats as whole
     passes over all points.  Exponents are fitted
     (least squares in log-log) over the last three points of each sweep, where
     the fixed per-call overhead (about 0.4 ms, Python and numpy dispatch) matters
@@ -92,7 +92,7 @@ def protocol(quick: bool) -> dict:
 
 def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dict):
     """The Fig 3 tube of ``length`` λ_lin on ``n`` points, ``proto['periods']`` periods."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     t_end = proto["periods"] * load_scene("fig3").period_s
     return load_scene(
@@ -114,7 +114,7 @@ def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dic
 
 
 def _once(scene) -> tuple[float, dict, str]:
-    from simulate.run import RunFailed, run
+    from simulate.runs.runner import RunFailed, run
 
     start = time.perf_counter()
     try:
@@ -155,7 +155,7 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     biasing the ones that happened to run then."""
     from tqdm import tqdm
 
-    from simulate.provenance import code_commit, machine
+    from simulate.runs.provenance import code_commit, machine
 
     jobs = [
         ("n", m, reg, n, 2.0, r) for (m, reg), ns in proto["n"].items() for n in ns for r in RTOLS

@@ -2,7 +2,7 @@ r"""Fig 2 of Julien & Alim (PNAS 2018): wave size λ against tube length L.
 
 What it shows
     One point per run: the wave size λ (the inverse of the dominant spatial
-    frequency of the radius, over the last ten periods; :mod:`simulate.analysis`)
+    frequency of the radius, over the last ten periods; :mod:`simulate.runs.analysis`)
     against the tube length L, both in units of λ_lin, for three ends:
     (A) ``closed`` (the Methods: radius and concentration held at both ends,
     fluid free to cross them), (B) ``periodic``, and (C) ``sealed`` (no flux of
@@ -24,7 +24,7 @@ What it shows
 Command
     ``python figures/fig2_wave_size.py`` runs 12 lengths (0.5 to 4 λ_lin) x
     3 seeds x 3 boundaries into ``runs/fig2/{closed,periodic,sealed}`` (the
-    ensemble machinery of :mod:`simulate.ensemble`: resumable, one ``.npz`` per
+    ensemble machinery of :mod:`simulate.runs.ensemble`: resumable, one ``.npz`` per
     run and an ``index.json``), then draws ``fig2_wave_size.png``/``.pdf`` and
     writes ``fig2_wave_size.json`` beside this script (``-o PATH`` elsewhere).
     ``--plot-only`` redraws from the indices; ``--quick`` (2 lengths, 1 seed,
@@ -79,8 +79,8 @@ def grid_points(length: float, per_lambda: int) -> int:
 
 
 def batch(boundary: str, proto: dict):
-    """The :class:`simulate.ensemble.Batch` of one boundary: every length and seed."""
-    from simulate.ensemble import Batch, Job, scene_base
+    """The :class:`simulate.runs.ensemble.Batch` of one boundary: every length and seed."""
+    from simulate.runs.ensemble import Batch, Job, scene_base
 
     name, extra = BOUNDARIES[boundary]
     overrides = (*extra, "initial.noise=0.01", f"run.periods={proto['periods']}")
@@ -97,7 +97,7 @@ def batch(boundary: str, proto: dict):
 
 def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) -> float:
     """Run (or complete) the three sweeps into ``runs/BOUNDARY``; the wall time [s]."""
-    from simulate.ensemble import run_batch
+    from simulate.runs.ensemble import run_batch
 
     start = time.perf_counter()
     for boundary in BOUNDARIES:
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
     path = data_path(args.output)
     previous = read_data(path)
-    from simulate.provenance import machine
+    from simulate.runs.provenance import machine
 
     data = {
         "figure": "Fig 2: wave size against tube length",

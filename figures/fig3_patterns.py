@@ -3,7 +3,7 @@ r"""Fig 3 of Julien & Alim (PNAS 2018): the wave patterns of a periodic tube at 
 What it shows
     Top rows: kymographs of the radius a(z, t) and the flux Q(z, t) over the
     last ten periods of one example run of each pattern class found
-    (:func:`simulate.analysis.classify_pattern`; the first seed of each class).
+    (:func:`simulate.runs.analysis.classify_pattern`; the first seed of each class).
     Bottom row: (left) the probability of each class over the ensemble, with
     Wilson 95 % intervals and the paper's "almost 50 %" antisymmetric and 12 %
     single wave; (middle) the Fig S2-style scatter of wave size against the
@@ -20,7 +20,7 @@ What it shows
 
 Command
     ``python figures/fig3_patterns.py [--seeds 300] [--periods 200]`` runs the
-    ensemble into ``runs/fig3_200p`` (:mod:`simulate.ensemble`: resumable,
+    ensemble into ``runs/fig3_200p`` (:mod:`simulate.runs.ensemble`: resumable,
     batched 32 runs at a time, one ``.npz`` per run and an ``index.json``) and
     draws ``fig3_patterns.png``/``.pdf`` and ``fig3_patterns.json`` beside this
     script (``-o PATH`` elsewhere).  ``--data DIR`` plots an existing ensemble
@@ -86,7 +86,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float) -> dict:
     ``settled_periods``: the end of the first window from which every window
     has the final class; ``changes``: how often the class changed.
     """
-    from simulate.analysis import classify_pattern
+    from simulate.runs.analysis import classify_pattern
 
     dt = t[1] - t[0]
     per = int(round(period / dt))
@@ -110,8 +110,8 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float) -> dict:
 
 def collect(runs: Path) -> dict:
     """Read the index and the runs of ``runs``: summaries, settling, class counts."""
-    from simulate.analysis import PATTERNS, pattern_features
-    from simulate.scene import scene_from_dict
+    from simulate.runs.analysis import PATTERNS, pattern_features
+    from simulate.scenes.reading import scene_from_dict
 
     index = require_data(runs / "index.json")
     scene = scene_from_dict(index["scene"], index["source"])
@@ -192,7 +192,7 @@ def sensitivity(runs: list[dict]) -> dict:
     """What the classifier's thresholds change: class counts on a grid of them,
     and how the classes sit against the net flow (the paper's Fig S2 reads the
     classes from wave size and period-averaged flow)."""
-    from simulate.analysis import ASYMMETRY, DIRECTIONALITY, PATTERNS, classify_features
+    from simulate.runs.analysis import ASYMMETRY, DIRECTIONALITY, PATTERNS, classify_features
 
     grid = []
     for d in (0.4, 0.5, 0.6, 0.7, 0.8):
@@ -240,7 +240,7 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from simulate.analysis import PATTERNS
+    from simulate.runs.analysis import PATTERNS
 
     found = [p for p in PATTERNS if data["probabilities"][p]["count"]]
     colours = {p: f"C{i}" for i, p in enumerate(PATTERNS)}
@@ -351,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = args.data or args.runs or ROOT / "runs" / default_runs
     wall = None
     if args.data is None and not args.plot_only:
-        from simulate.ensemble import run_ensemble
+        from simulate.runs.ensemble import run_ensemble
 
         start = time.perf_counter()
         run_ensemble(
@@ -363,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet,
         )
         wall = time.perf_counter() - start
-    from simulate.provenance import machine
+    from simulate.runs.provenance import machine
 
     data = {
         "figure": "Fig 3: patterns of a periodic tube at L = 2 lambda_lin",

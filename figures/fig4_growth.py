@@ -3,7 +3,7 @@ r"""Fig 4 of Julien & Alim (PNAS 2018): growing tubes, and L_lim against the gro
 What it shows
     (A) Fig 4: the wave size λ/λ_lin (the paper's definition, the dominant
     spatial frequency of the radius over the last ten periods,
-    :mod:`simulate.analysis`) of tubes grown linearly from 0.2 λ_lin to a final
+    :mod:`simulate.runs.analysis`) of tubes grown linearly from 0.2 λ_lin to a final
     length L and run on 200 periods there, periodic (scene ``fig4_growth``) and
     closed (``fig4_growth_closed``), one point per run; λ_lin, λ = L and the
     continuation's scaling limit L_lim = 6.254 λ_lin (``docs/travelling_waves.md``)
@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
             r["spec"]["name"]: r
             for r in run_all(specs, runs, workers=args.workers, progress=not args.quiet)
         }
-        from simulate.provenance import machine
+        from simulate.runs.provenance import machine
 
         get = [recs.get(s["name"]) or {"spec": s, "status": "missing"} for s in parts["fig4"]]
         rates = [

@@ -3,7 +3,7 @@ r"""Fig 5 of Julien & Alim (PNAS 2018): wave size under an imposed boundary flow
 What it shows
     (A) A phase map of the wave size λ/λ_lin (mean over seeds; the paper's
     definition, the dominant spatial frequency of the radius over the last ten
-    periods, :mod:`simulate.analysis`) over the imposed net flow J_net and
+    periods, :mod:`simulate.runs.analysis`) over the imposed net flow J_net and
     oscillating flow amplitude J_osc.  (B) The same numbers as curves against
     J_osc, one per J_net.  (C) The time to a stable pattern against the wave
     size, one point per run.
@@ -25,7 +25,7 @@ What it shows
 
 Command
     ``python figures/fig5_imposed_flow.py [--workers 2]`` runs 5 J_net x 6 J_osc
-    x 2 seeds into ``runs/fig5`` (:mod:`simulate.ensemble`: resumable, one
+    x 2 seeds into ``runs/fig5`` (:mod:`simulate.runs.ensemble`: resumable, one
     ``.npz`` per run and an ``index.json`` with the varied values), then draws
     ``fig5_imposed_flow.png``/``.pdf`` and writes ``fig5_imposed_flow.json``
     (every run, the map, the settling) beside this script (``-o PATH``
@@ -80,8 +80,8 @@ def protocol(quick: bool) -> dict:
 
 
 def batch(proto: dict):
-    """The :class:`simulate.ensemble.Batch` of the grid: every (J_net, J_osc) and seed."""
-    from simulate.ensemble import Batch, Job, scene_base
+    """The :class:`simulate.runs.ensemble.Batch` of the grid: every (J_net, J_osc) and seed."""
+    from simulate.runs.ensemble import Batch, Job, scene_base
 
     overrides = (
         f"run.periods={proto['periods']}",
@@ -103,7 +103,7 @@ def batch(proto: dict):
 
 def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) -> float:
     """Run (or complete) the grid into ``runs``; the wall time [s]."""
-    from simulate.ensemble import run_batch
+    from simulate.runs.ensemble import run_batch
 
     start = time.perf_counter()
     run_batch(batch(proto), runs, workers=workers, progress=progress)
@@ -119,7 +119,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float, L: float, lam: float
     window from which every window is within :data:`STABLE_TOL` of the last
     one (``None`` if the last two windows already differ).
     """
-    from simulate.analysis import wave_size
+    from simulate.runs.analysis import wave_size
 
     n_ok = int(np.sum(np.all(np.isfinite(eps), axis=1)))
     eps, t = eps[:n_ok], t[:n_ok]
@@ -142,7 +142,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float, L: float, lam: float
 
 def collect(runs: Path, proto: dict) -> dict:
     """Every run of the index (with its settling), the map of mean wave sizes and failures."""
-    from simulate.scene import scene_from_dict
+    from simulate.scenes.reading import scene_from_dict
 
     index = require_data(runs / "index.json")
     scene = scene_from_dict(index["scene"], index["source"])
@@ -332,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
     path = data_path(args.output)
     previous = read_data(path)
-    from simulate.provenance import machine
+    from simulate.runs.provenance import machine
 
     data = {
         "figure": "Fig 5: wave size over an imposed flow (J_net, J_osc)",

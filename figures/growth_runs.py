@@ -1,7 +1,7 @@
 r"""The growing-tube runs behind Figs 4 and S3: one spec per run, run in a process pool,
 reduced to a small JSON record per run (``runs/fig4/NAME.json``) so that a rerun resumes.
 
-A record holds the run's summary (:mod:`simulate.analysis`, last ten periods),
+A record holds the run's summary (:mod:`simulate.runs.analysis`, last ten periods),
 flow speeds, and per linear period the length, the dominant mode and the
 deviation from a travelling wave (:func:`tw_residual`), from which
 :func:`split_of` reads where a single wave splits and into how many.
@@ -100,7 +100,7 @@ def tw_residual(eps: np.ndarray, modes: int = RESIDUAL_MODES) -> float:
 def history(r, lam: float, period: float) -> dict:
     """Per linear period: L/λ_lin, the dominant mode (L over the wave size) and, for
     periodic tubes, the travelling-wave residual."""
-    from simulate.analysis import wave_size
+    from simulate.runs.analysis import wave_size
 
     periodic = r.scene.tube.boundary == "periodic"
     dt = r.t[1] - r.t[0]
@@ -146,8 +146,8 @@ def split_of(h: dict, settle: int = 10) -> dict | None:
 
 def run_one(s: dict) -> dict:
     """Run one spec (in a worker process) and reduce it to a JSON-able record."""
-    from simulate.run import RunFailed, run
-    from simulate.scene import load_scene
+    from simulate.runs.runner import RunFailed, run
+    from simulate.scenes.reading import load_scene
 
     t0 = time.perf_counter()
     sc = load_scene(s["scene"], s["sets"])

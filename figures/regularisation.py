@@ -10,7 +10,7 @@ What it shows
     size ``n``, regularisation (``resolve``: the raw model; ``cutoff``: every
     wavenumber above ``cutoff_fraction`` x :math:`k_c` projected out) and seed
     the script runs 60 linear periods and records the observables of
-    :meth:`simulate.run.RunResult.summary` (wave size, Fig 3 pattern class,
+    :meth:`simulate.runs.runner.RunResult.summary` (wave size, Fig 3 pattern class,
     max|ε| over the last ten periods, period, net and oscillating flux) plus a
     finer period (Hann-windowed, zero-padded periodogram of the last 30 periods,
     peak refined by a parabola: resolution ~0.1 s instead of the summary's
@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simulate.provenance import machine  # noqa: E402
+from simulate.runs.provenance import machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
@@ -150,9 +150,9 @@ def spatial_psd(eps: np.ndarray, periodic: bool) -> list[float]:
 
 def run_job(job: dict) -> dict:
     """Run one job; the record holds the job, the summary and the extras."""
-    from simulate.analysis import dominant_period
-    from simulate.run import RunFailed, run
-    from simulate.scene import load_scene
+    from simulate.runs.analysis import dominant_period
+    from simulate.runs.runner import RunFailed, run
+    from simulate.scenes.reading import load_scene
 
     scene = load_scene(job["scene"], overrides(job))
     start = time.perf_counter()

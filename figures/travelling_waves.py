@@ -58,7 +58,7 @@ def compute(lengths: str, points_per_lambda: int, path: Path, *extra: str) -> di
     import contextlib
     import io
 
-    from simulate.travelling import configure, main
+    from simulate.travelling.waves import configure, main
 
     parser = argparse.ArgumentParser()
     configure(parser)

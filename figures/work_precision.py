@@ -11,7 +11,7 @@ What it shows
         mode 1, amplitude 1e-3, 2 periods, 17 frames) against the exact
         dispersion relation (:func:`stability.spectrum.eigenvalues`), read from
         the mode's Fourier amplitude by Prony's method (as
-        ``tests/simulate/test_theory.py``).  The amplitude is 1e-3, not the
+        ``tests/simulate/engine/test_theory.py``).  The amplitude is 1e-3, not the
         scene's 1e-6, because the error control is relative to the state
         :math:`A\approx1`: at amplitude 1e-6 an ``rtol`` of 1e-6 allows errors the
         size of the mode itself.  Its nonlinear shift is of order 1e-6 (measured
@@ -21,9 +21,9 @@ What it shows
         ``rtol`` = 1e-11, and the spatial error of an ``n`` sweep (at ``rtol``
         1e-10) against a finer grid (spectral 384, finite volumes 2048);
     (c) what users read from a saturated pattern after 60 periods: the period
-        (:func:`simulate.analysis.dominant_period`, refined between bins), the
+        (:func:`simulate.runs.analysis.dominant_period`, refined between bins), the
         net and oscillating flux and max|ε| (``RunResult.summary``,
-        :mod:`simulate.analysis`) and the wave size (discrete: right or wrong),
+        :mod:`simulate.runs.analysis`) and the wave size (discrete: right or wrong),
         against a tight reference of the same physics (the wave size of a
         periodic tube is L/m, exact or off by a factor; with other ends it is
         the peak of a zero-padded periodogram, in steps of about 3 %) (spectral 256 for the
@@ -178,7 +178,7 @@ def protocol(quick: bool) -> dict:
 
 def _scene(solver: str, setting: dict, extra: tuple[str, ...]):
     """The scene of ``solver`` with one stepper ``setting`` and ``extra`` overrides."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     name, base = SOLVERS[solver]
     return load_scene(name, list(base) + list(extra) + _overrides(setting))
@@ -186,7 +186,7 @@ def _scene(solver: str, setting: dict, extra: tuple[str, ...]):
 
 def timed(scene, repeat: int, tick=None) -> tuple[object | None, dict]:
     """Run ``scene`` ``repeat`` times; the last result (None if it failed) and the work."""
-    from simulate.run import RunFailed, run
+    from simulate.runs.runner import RunFailed, run
 
     walls, result, status, message = [], None, "ok", ""
     for _ in range(repeat):
@@ -214,7 +214,7 @@ def prony(x: np.ndarray, dt: float) -> np.ndarray:
 
 def _settings(study: dict, solver: str, n: int) -> list[dict]:
     """Every (family, setting) of a study for one solver at its default n."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     T = load_scene("fig3").period_s
     out = []
@@ -251,7 +251,7 @@ def study_linear(proto: dict, tick) -> dict:
 
 def _linear_run(solver, s, repeat, tick, eigenvalues, *, raw=False, amplitude=AMPLITUDE):
     """One setting of (a): the record (or, with ``raw``, the measured exponent)."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     T = load_scene("fig3").period_s
     method = "spectral" if solver == "spectral" else "fd"
@@ -288,7 +288,7 @@ def _overrides(s: dict) -> list[str]:
 
 def study_field(proto: dict, tick) -> dict:
     """(b) relative L2 error of eps after ``periods`` periods: temporal and spatial."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     p = proto["b"]
     T = load_scene("fig3").period_s
@@ -335,7 +335,7 @@ def _periodic(res) -> bool:
 
 def observables(res) -> dict:
     """Period, fluxes, max|eps| and wave size of the last periods of a run."""
-    from simulate.analysis import dominant_period
+    from simulate.runs.analysis import dominant_period
 
     s = res.summary()
     T = res.scene.period_s
@@ -409,7 +409,7 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
     """Run the studies in ``only``; the others are kept from ``previous`` (same protocol)."""
     from tqdm import tqdm
 
-    from simulate.provenance import code_commit, machine
+    from simulate.runs.provenance import code_commit, machine
 
     data = {"protocol": proto}
     if previous and previous.get("protocol") == json.loads(json.dumps(proto)):

@@ -19,5 +19,5 @@ def test_api_reference_builds_without_warnings(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     page = (tmp_path / "html" / "modules.html").read_text(encoding="utf-8")
-    for name in ("stability.api.analyse", "stability.api.Analysis", "simulate.plot.draw_run"):
+    for name in ("stability.api.analyse", "stability.api.Analysis", "simulate.plots.run.draw_run"):
         assert f'id="{name}"' in page, name

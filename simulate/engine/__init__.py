@@ -5,4 +5,4 @@ equinox (through diffrax): equinox reads ``EQX_ON_ERROR`` once, at import, and
 only with ``nan`` can the persistent compilation cache store a diffrax solve.
 """
 
-from . import jaxconfig  # noqa: F401  (first: the settings must precede equinox)
+from simulate.engine import jaxconfig  # noqa: F401  (first: the settings must precede equinox)

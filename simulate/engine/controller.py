@@ -33,7 +33,7 @@ from collections.abc import Callable
 import diffrax
 import optimistix as optx
 
-from .jaxconfig import jax, jnp
+from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["FieldController", "fresh_state", "pi_gains"]
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from .jaxconfig import jax, jnp
+from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["solve_tridiagonal", "solve_cyclic_spd", "chebyshev", "chebyshev_iterations"]
 

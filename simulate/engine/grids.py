@@ -40,8 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .elliptic import chebyshev, solve_cyclic_spd, solve_tridiagonal
-from .jaxconfig import jax, jnp
+from simulate.engine.elliptic import chebyshev, solve_cyclic_spd, solve_tridiagonal
+from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["SpectralGrid", "FDGrid", "BOUNDARIES"]
 

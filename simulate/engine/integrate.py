@@ -42,8 +42,8 @@ from dataclasses import dataclass, field
 import diffrax
 import numpy as np
 
-from .controller import FieldController, fresh_state
-from .jaxconfig import jax, jnp
+from simulate.engine.controller import FieldController, fresh_state
+from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["METHODS", "Method", "Integration", "integrate"]
 

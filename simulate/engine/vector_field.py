@@ -2,7 +2,7 @@ r"""The semi-discrete right-hand side of one tube, compiled.
 
 The engine integrates the *deviation* from the uniform state,
 :math:`X=(A-1,\,g-1)` with :math:`A=(a/a^*)^2` and :math:`g=\mathcal C/\mathcal C^*`
-(equations in :mod:`simulate.terms`).  Everything below is computed from the
+(equations in :mod:`simulate.engine.terms`).  Everything below is computed from the
 deviation without first forming an O(1) quantity and subtracting it again, so a
 linear mode of amplitude :math:`10^{-9}` keeps its digits: the strain is
 :math:`\epsilon=u/(1+\sqrt{1+u})`, the stress solve is for
@@ -28,11 +28,10 @@ from __future__ import annotations
 from collections import namedtuple
 from dataclasses import dataclass
 
+from simulate.engine.grids import FDGrid, SpectralGrid
+from simulate.engine.jaxconfig import jax, jnp
+from simulate.engine.terms import assemble
 from stability.parameters import PARAMETER_NAMES, Parameters
-
-from ..terms import assemble
-from .grids import FDGrid, SpectralGrid
-from .jaxconfig import jax, jnp
 
 __all__ = ["Values", "Problem", "tendencies", "stress_and_flux", "node_flux"]
 

@@ -9,7 +9,7 @@ Scene: Fig 3, periodic, L = 2 λ_lin, noise 0.01, n = 128 (finite differences).
   ``scipy.integrate.solve_ivp`` with RK45, LSODA and BDF;
 * ``numba``: the same right-hand side compiled with numba (cyclic Thomas
   algorithm), with LSODA;
-* ``ours``: :func:`simulate.run.run`, dopri5: spectral (default cut-off), fd with
+* ``ours``: :func:`simulate.runs.runner.run`, dopri5: spectral (default cut-off), fd with
   ``regularisation = "resolve"`` (the same semi-discrete system as the baselines:
   the default cut-off *is* active on the fd grid at n = 128, k_cut < k_Nyquist)
   and fd with the default cut-off (``fd-cutoff``).
@@ -73,7 +73,7 @@ OURS = {
 
 
 def scene_for(variant: str, periods: int, rtol: float):
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     method, reg = OURS[variant]
     return load_scene(
@@ -90,7 +90,7 @@ def scene_for(variant: str, periods: int, rtol: float):
 
 
 def run_ours(variant: str, periods: int, rtol: float):
-    from simulate.run import run
+    from simulate.runs.runner import run
 
     scene = scene_for(variant, periods, rtol)
     t0 = time.perf_counter()
@@ -126,9 +126,9 @@ def main(argv=None) -> None:
     repeat = 1 if args.quick else args.repeat
     rtols = RTOLS[2:9:2] if args.quick else RTOLS
 
-    from simulate.initial import initial_state
-    from simulate.provenance import machine
-    from simulate.run import build_solver
+    from simulate.runs.provenance import machine
+    from simulate.runs.runner import build_solver
+    from simulate.scenes.initial import initial_state
 
     started = time.perf_counter()
     print(f"date: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}")

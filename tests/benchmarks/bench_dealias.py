@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import time
 
-import simulate.run as R
-from simulate.provenance import code_commit, machine
-from simulate.scene import load_scene
+import simulate.runs.runner as R
+from simulate.runs.provenance import code_commit, machine
+from simulate.scenes.reading import load_scene
 
 CASES = ((256, True), (128, True), (128, False), (96, False), (160, False))
 

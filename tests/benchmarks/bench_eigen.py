@@ -9,7 +9,7 @@ unknowns.  Per k, wall times (median of ``--repeat``) of
 * ``dense``: form it, remove the neutral modes, ``numpy.linalg.eig`` (everything);
 * ``shift-invert``: the same with ``scipy.sparse.linalg.eigs(sigma=0, k=40)``
   (one LU, Arnoldi);
-* ``bloch``: :func:`simulate.bloch.bloch_spectrum` from the one-wave wave
+* ``bloch``: :func:`simulate.travelling.bloch.bloch_spectrum` from the one-wave wave
   (forming and dense eigenvalues of floor(k/2) + 1 blocks of the one-wave size);
 
 and the leading long-wave growth rate from each, with its difference from the
@@ -40,11 +40,11 @@ def _timed(repeat, f, *args, **kw):
 
 
 def main() -> None:
-    from simulate.bloch import bloch_spectrum, tile
-    from simulate.continuation import Options, continue_branch, grid_size
-    from simulate.moving_frame import moving_frame_jacobian, spectrum
-    from simulate.scene import load_scene
-    from simulate.travelling import start_from_simulation
+    from simulate.scenes.reading import load_scene
+    from simulate.travelling.bloch import bloch_spectrum, tile
+    from simulate.travelling.continuation import Options, continue_branch, grid_size
+    from simulate.travelling.moving_frame import moving_frame_jacobian, spectrum
+    from simulate.travelling.waves import start_from_simulation
 
     p = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     p.add_argument("--size", type=float, default=4.0, help="wave size l in lambda_lin (4)")

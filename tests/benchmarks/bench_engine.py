@@ -47,9 +47,9 @@ def _median(xs):
 
 
 def single_run(repeat: int) -> dict:
-    from simulate.initial import initial_state
-    from simulate.run import build_solver, run
-    from simulate.scene import load_scene
+    from simulate.runs.runner import build_solver, run
+    from simulate.scenes.initial import initial_state
+    from simulate.scenes.reading import load_scene
 
     scene = load_scene("fig3")
     fd = load_scene("fig3", ['numerics.method="fd"', "numerics.n=128"])
@@ -106,9 +106,9 @@ def whole_process(repeat: int) -> dict:
 
 
 def batches(sizes) -> None:
-    from simulate.initial import initial_state
-    from simulate.run import build_solver
-    from simulate.scene import load_scene
+    from simulate.runs.runner import build_solver
+    from simulate.scenes.initial import initial_state
+    from simulate.scenes.reading import load_scene
 
     for method in ("fd", "spectral"):
         sc = load_scene("fig3", [f'numerics.method="{method}"', "numerics.n=128", "run.periods=10"])
@@ -141,7 +141,7 @@ def main(argv=None) -> None:
     ap.add_argument("--ensemble", action="store_true", help="also the 300-run ensemble")
     args = ap.parse_args(argv)
     repeat = 2 if args.quick else args.repeat
-    from simulate.provenance import code_commit, machine
+    from simulate.runs.provenance import code_commit, machine
 
     print(f"date: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}")
     print(f"machine: {machine()}")

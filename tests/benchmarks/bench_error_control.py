@@ -26,9 +26,9 @@ def rel(a, b):
 
 
 def main() -> None:
-    from simulate.provenance import code_commit, machine
-    from simulate.run import run
-    from simulate.scene import load_scene
+    from simulate.runs.provenance import code_commit, machine
+    from simulate.runs.runner import run
+    from simulate.scenes.reading import load_scene
 
     print(f"machine: {machine()}\ncode: {code_commit()}")
     print("\n1. Fig 3 tube, n = 128, 10 periods")

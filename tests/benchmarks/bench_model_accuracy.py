@@ -107,7 +107,7 @@ SCENES = {
 
 
 def scene(name: str, method: str, n: int, rtol: float, periods: int = 10, *extra: str):
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     return load_scene(
         name,
@@ -166,8 +166,8 @@ class Methods:
     def baseline(self, name: str, n: int):
         key = (name, n)
         if key not in self._rhs:
-            from simulate.initial import initial_state
-            from simulate.run import build_solver
+            from simulate.runs.runner import build_solver
+            from simulate.scenes.initial import initial_state
 
             sc = scene(self.scene_name, "fd", n, 1e-6)
             p, L = sc.parameters, sc.tube.length_m
@@ -188,7 +188,7 @@ class Methods:
 
     def __call__(self, name: str, n: int, rtol: float, periods: int = 10):
         if name.startswith("ours"):
-            from simulate.run import run
+            from simulate.runs.runner import run
 
             sc = scene(self.scene_name, name.split()[1], n, rtol, periods)
             t0 = time.perf_counter()
@@ -211,8 +211,8 @@ def main(argv=None) -> None:
     grids = cfg["quick"] if args.quick else cfg["grids"]
     repeat = 1 if args.quick else args.repeat
 
-    from simulate.provenance import code_commit, machine
-    from simulate.run import run
+    from simulate.runs.provenance import code_commit, machine
+    from simulate.runs.runner import run
 
     started = time.perf_counter()
     print(f"date: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}")

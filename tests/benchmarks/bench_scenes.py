@@ -9,7 +9,7 @@ Cases (60 linear periods each, the shipped scenes' settings otherwise):
 
 Each case runs once untimed (one period: imports, FFT plans, caches), then
 ``--repeat`` times; the table gives the median, min and max wall time of
-:func:`simulate.run.run` and the work counts (accepted steps, rejected steps,
+:func:`simulate.runs.runner.run` and the work counts (accepted steps, rejected steps,
 right-hand-side evaluations, iterations of the spectral stress solve), which are the same
 every repeat (the runs are deterministic), with the machine and the date.
 
@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from simulate.provenance import machine  # noqa: E402
+from simulate.runs.provenance import machine  # noqa: E402
 
 #: name -> (scene, overrides)
 CASES: dict[str, tuple[str, list[str]]] = {
@@ -41,8 +41,8 @@ CASES: dict[str, tuple[str, list[str]]] = {
 
 
 def bench(name: str, repeat: int) -> dict:
-    from simulate.run import run
-    from simulate.scene import load_scene
+    from simulate.runs.runner import run
+    from simulate.scenes.reading import load_scene
 
     scene_name, overrides = CASES[name]
     run(load_scene(scene_name, [*overrides, "run.periods=1"]))  # warm-up, untimed

@@ -3,7 +3,7 @@ by ``scipy.integrate.solve_ivp`` (LSODA, rtol 1e-6), written to an ``.npz``.
 
 The right-hand side is ``baseline_rhs.make_numpy_rhs``; the parameters, length,
 period and initial state are the paper's and the scene's, computed here with
-numpy only (the noise is the scene's seed-0 modes, as in ``simulate.initial``),
+numpy only (the noise is the scene's seed-0 modes, as in ``simulate.scenes.initial``),
 so the process imports what such a script would: numpy, scipy and the RHS.
 
 Command::

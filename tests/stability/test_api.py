@@ -115,7 +115,7 @@ def test_scene_file_parameters_coupling_and_effects(tmp_path):
 
 def test_scene_data_is_what_simulate_reads(tmp_path):
     """λ_lin of a scene is the one ``simulate`` sets lengths with (the same file, read twice)."""
-    from simulate.scene import load_scene
+    from simulate.scenes.reading import load_scene
 
     scene = tmp_path / "scene.toml"
     scene.write_text("[parameters]\nmu = 2e-3\n[effects]\ntaylor_dispersion = false\n")

@@ -1,0 +1,174 @@
+"""The command ``simulate travelling-wave``: the branch, L_lim, the k-wave bands.
+
+``simulate travelling-wave [SCENE] --lengths A:B [--waves 1,2,3] --json``
+continues the one-wave branch over ``A:B`` λ_lin (from a start-up run at
+``max(A, 1)`` λ_lin, down to ``A`` first when ``A < 1``), bisects its loss of
+stability and, for each ``K`` of ``--waves``, the band of wave sizes where
+the K-wave state (the wave of length ``L/K`` repeated) is stable in a tube of
+length ``L`` (:mod:`simulate.travelling.multiwave`).  Bad input: one line on stderr and
+exit 2; a failure (no convergence): exit 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["configure", "main"]
+
+
+def configure(parser) -> None:
+    """Arguments of ``simulate travelling-wave``."""
+    parser.description = (
+        "Continue the one-wave travelling-wave branch of a periodic tube in length, with its "
+        "stability; report where it loses stability (L_lim), where it ends, and the bands of "
+        "wave size where K-wave states are stable (--waves)."
+    )
+    parser.add_argument(
+        "scene", nargs="?", default="fig3", help="scene for parameters and numerics (fig3)"
+    )
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE"
+    )
+    parser.add_argument(
+        "--lengths",
+        default="1:10",
+        metavar="A:B",
+        help="lengths in lambda_lin (1:10); A < 1 also follows the branch down to A",
+    )
+    parser.add_argument(
+        "--waves",
+        default=None,
+        metavar="K[,K...]",
+        help="also the stability bands of these K-wave states (e.g. 1,2,3; 24 ~ a long tube)",
+    )
+    parser.add_argument(
+        "--points-per-lambda", type=int, default=None, metavar="N", help="grid (64; 32 --quick)"
+    )
+    parser.add_argument(
+        "--start-periods", type=float, default=20.0, help="start-up run, linear periods (20)"
+    )
+    parser.add_argument(
+        "--bisect-tol",
+        type=float,
+        default=1e-4,
+        metavar="TOL",
+        help="L_lim bracket, lambda_lin (1e-4)",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="coarse grid (32 points per lambda_lin)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument("-o", "--output", help="also write the JSON result to this file")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class _BadInput(ValueError):
+    pass
+
+
+def _lengths(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise _BadInput(f"--lengths must be A:B in lambda_lin, got {text!r}") from None
+    if not (0 < a < b and math.isfinite(b)):
+        raise _BadInput(f"--lengths needs 0 < A < B, got {text!r}")
+    return a, b
+
+
+def _waves(text: str | None) -> list[int]:
+    if text is None:
+        return []
+    try:
+        ks = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise _BadInput(f"--waves must be positive integers K[,K...], got {text!r}") from None
+    if not ks or min(ks) < 1 or max(ks) > 64:
+        raise _BadInput(f"--waves needs integers from 1 to 64, got {text!r}")
+    return sorted(set(ks))
+
+
+def main(args) -> int:
+    """Run ``simulate travelling-wave``; 0 on success, 2 for bad input, 1 on failure."""
+    import json
+    import sys
+    import time
+
+    from simulate.scenes.reading import SceneError, load_scene
+    from simulate.travelling.branch_report import report
+    from simulate.travelling.continuation import Options, continue_branch, grid_size
+    from simulate.travelling.multiwave import stability_band
+    from simulate.travelling.waves import NewtonFailed, start_from_simulation
+
+    prog = "simulate travelling-wave"
+    try:
+        a, b = _lengths(args.lengths)
+        waves = _waves(args.waves)
+        ppl = args.points_per_lambda or (32 if args.quick else 64)
+        if ppl < 16:
+            raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
+        if not 0 < args.bisect_tol < 1:
+            raise _BadInput(f"--bisect-tol must be in (0, 1), got {args.bisect_tol}")
+        if not args.start_periods > 0:
+            raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
+        scene = load_scene(args.scene, args.overrides)
+        if scene.tube.boundary != "periodic":
+            raise _BadInput(
+                f'{scene.name}: travelling waves need [tube] boundary = "periodic", '
+                f"got {scene.tube.boundary!r}"
+            )
+        if scene.lambda_lin_m is None:
+            raise _BadInput(
+                f"{scene.name}: the uniform state has no oscillatory instability (no lambda_lin)"
+            )
+    except (SceneError, _BadInput) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    lam = scene.lambda_lin_m
+    opts = Options(points_per_lambda=ppl, bisect_tol=args.bisect_tol)
+    start_at = min(max(a, 1.0), b) * lam  # the start-up run needs a wave that grows fast
+    from threadpoolctl import threadpool_limits
+
+    try:
+        # one BLAS thread: dense LAPACK of these sizes gains nothing from more,
+        # and on a shared 2-core machine threads cost 10-40x
+        with threadpool_limits(1):
+            t0 = time.perf_counter()
+            start = start_from_simulation(
+                scene, start_at, grid_size(start_at, lam, ppl), periods=args.start_periods
+            )
+            t_start = time.perf_counter() - t0
+            branch = continue_branch(
+                scene,
+                start,
+                b * lam,
+                opts,
+                L_min=a * lam if a * lam < start_at else None,
+                progress=not args.quiet,
+            )
+            branch.wall_s["start_run"] = t_start
+            for k in waves:
+                branch.bands.append(stability_band(scene, branch, k, opts, progress=not args.quiet))
+                branch.wall_s[f"waves_{k}"] = branch.bands[-1].wall_s
+            out = report(branch, scene, opts)
+    except (NewtonFailed, RuntimeError) as exc:
+        print(f"{prog}: failed: {exc}", file=sys.stderr)
+        return 1
+    text = json.dumps(out, indent=2)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        for key, value in out.items():
+            if key not in ("branch", "waves"):
+                print(f"{key:>42}: {value}")
+        for band in out.get("waves", []):
+            print(
+                f"{band['waves']:>2}-wave state stable for wave sizes "
+                f"{band['stable_wave_size_over_lambda_lin']} lambda_lin "
+                f"(tube lengths {band['stable_length_over_lambda_lin']})"
+            )
+        print(f"{'branch':>42}: {len(out['branch'])} points")
+    return 0

@@ -1,0 +1,375 @@
+r"""Jobs on one scene run into one directory: the machinery of ensembles and sweeps.
+
+A :class:`Batch` is a scene (``base``, ``source``, shared ``overrides``) and
+its :class:`Job`\ s, each a set of further overrides and a seed.
+:func:`run_batch` runs the jobs that are not already done in the output
+directory, in local processes or on a dask.distributed cluster, and stores
+each result as it arrives (:mod:`simulate.runs.store`).
+
+Jobs whose scenes differ only in ``[initial]`` (an ensemble's seeds; a sweep's
+seeds at one point) can be integrated together, ``members`` at a time, as one
+array (:func:`simulate.runs.runner.run_many`): the runs are the same to within the
+tolerance, and the cost per run falls because the Python overhead of a step is
+paid once for all members.  A batch whose start fails (say one member's
+initial state is invalid) is rerun one member at a time, so that each failure
+is recorded against its own run.
+
+Only the command writes the output directory, holding its lock
+(:func:`simulate.runs.store.exclusive`): workers send their results back
+(:mod:`simulate.runs.pool`).  On resume a run counts as done only if its entry is
+``ok``, it stored at least what is asked now (:class:`~simulate.runs.store.Storage`)
+and its file has the recorded size and checksum; any other run is made again,
+and an ``ok`` run made again is reported with the reason.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from simulate.runs import pool
+from simulate.runs.runner import batch_key
+from simulate.scenes.reading import Scene, SceneError, load_scene, scene_from_dict
+from simulate.runs.store import (
+    INDEX,
+    EnsembleError,
+    Storage,
+    StoreFailed,
+    check_file,
+    exclusive,
+    file_record,
+    one_line,
+    plain,
+    read_index,
+    recorded_scene,
+    remove_parts,
+    stored_as,
+    write_atomic,
+    write_index,
+)
+from simulate.runs.task import execute, failure
+
+__all__ = ["Batch", "Job", "run_batch", "scene_base"]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: the overrides that make it (beyond the batch's) and its seed.
+
+    ``run`` names it (its file is ``run + ".npz"``); ``values`` are the varied
+    ``(key, value)`` pairs a sweep records, empty for an ensemble.
+    """
+
+    run: str
+    seed: int
+    overrides: tuple[str, ...] = ()
+    values: tuple[tuple[str, object], ...] = ()
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Jobs on one scene into one directory: what ``index.json`` records and checks.
+
+    Each job's scene is ``scene_from_dict(base, source, overrides=overrides +
+    job.overrides + ["initial.seed=SEED"])``.
+    """
+
+    kind: str
+    base: Mapping
+    source: str
+    jobs: tuple[Job, ...]
+    overrides: tuple[str, ...] = ()
+    vary: Mapping[str, list] = field(default_factory=dict)
+
+    def job_overrides(self, job: Job) -> tuple[str, ...]:
+        """All the overrides of ``job``'s scene."""
+        return (*self.overrides, *job.overrides, f"initial.seed={job.seed}")
+
+    def scene(self) -> Scene:
+        """The scene before the jobs' overrides and seeds."""
+        return scene_from_dict(self.base, self.source, overrides=self.overrides)
+
+
+def scene_base(scene: Scene | str | Path, overrides: Sequence[str] = ()) -> tuple[dict, str]:
+    """The data and source that jobs' overrides apply to, validated.
+
+    For a file or shipped-scene name it is the file as written (so a length
+    in units of λ_lin follows a varied parameter, as with ``simulate run
+    --set``); for a :class:`Scene` its :meth:`~Scene.to_dict` (SI values).
+
+    Raises
+    ------
+    SceneError
+        If the scene (with ``overrides``) is invalid.
+    """
+    if isinstance(scene, Scene):
+        scene_from_dict(scene.to_dict(), scene.source, overrides=overrides)
+        return scene.to_dict(), scene.source
+    loaded = load_scene(scene, overrides)
+    return tomllib.loads(Path(loaded.source).read_text(encoding="utf-8")), loaded.source
+
+
+# ----------------------------------------------------------------------
+# Running a batch's jobs into a directory
+# ----------------------------------------------------------------------
+def run_batch(
+    batch: Batch,
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    members: int | None = None,
+    store: Storage | str = "all",
+    progress: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> list[dict]:
+    """Run the jobs of ``batch`` not yet done in ``out_dir``, storing each as it ends.
+
+    Parameters
+    ----------
+    workers
+        Local processes (default ``os.cpu_count()``; 0: in this process).
+    scheduler
+        Address of a dask.distributed scheduler to run on instead.
+    members
+        Runs integrated together as one array (jobs that differ only in
+        ``[initial]``); default: the pending runs of a group spread evenly over
+        the workers, at most :data:`MAX_MEMBERS` per batch.  1 runs each alone.
+    store
+        What each run's file keeps (:class:`~simulate.runs.store.Storage`: ``"all"``
+        frames, the ``"last:K"`` periods, or the ``"summary"`` in the index
+        only).  The default keeps all: the settling analyses of the Fig 3 and
+        Fig 5 scripts read every frame.
+    log
+        Where the one-line notices go (a done run whose file is missing or
+        corrupt and is made again); default: standard error.
+
+    Returns the index entries of ``batch.jobs``, in their order.
+
+    Raises
+    ------
+    EnsembleError, SceneError
+        For bad input, before anything runs.
+    OSError
+        If the directory cannot be made or its index written (before anything runs).
+    StoreFailed
+        If writing fails once runs have started (what was stored stays indexed).
+    """
+    storage = Storage.parse(store)
+    _validate(batch, workers, scheduler, members)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise EnsembleError(f"-o {out}: is a file, not a directory")
+    header = {
+        "kind": batch.kind,
+        "source": batch.source,
+        "scene": recorded_scene(batch.scene()),
+        "overrides": list(batch.overrides),
+        "vary": plain(dict(batch.vary)),
+    }
+    client = pool.dask_client(scheduler) if scheduler is not None else None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with exclusive(out):
+            entries, pending = _resume(batch, out, header, storage, log or _stderr)
+            if workers is None:
+                workers = os.cpu_count() or 1
+            chunks = _chunks(batch, pending, members, workers if client is None else 8)
+            tasks = [
+                (batch.base, batch.source, [batch.job_overrides(j) for j in c], storage)
+                for c in chunks
+            ]
+            if client is not None:
+                outcomes = pool.on_dask(client, execute, tasks)
+            elif workers == 0:
+                outcomes = ((i, execute(*task)) for i, task in enumerate(tasks))
+            else:
+                outcomes = pool.local(execute, tasks, workers)
+            total = len(batch.jobs)
+            bar = _bar(total, total - len(pending), Path(batch.source).stem, progress)
+            failed = 0
+            try:
+                for c, value in outcomes:
+                    outcome = _outcome(value, len(chunks[c]))
+                    _store(out, header, entries, chunks[c], outcome, storage)
+                    failed += sum(entry["status"] != "ok" for entry, _ in outcome)
+                    bar.set_postfix(failed=failed, refresh=False)
+                    bar.update(len(chunks[c]))
+            finally:
+                outcomes.close()  # on an interruption or a failed write: stop what runs
+                bar.close()
+    finally:
+        if client is not None:
+            client.close()
+    return [entries[j.run] for j in batch.jobs]
+
+
+def _resume(
+    batch: Batch, out: Path, header: dict, storage: Storage, log: Callable[[str], None]
+) -> tuple[dict[str, dict], list[Job]]:
+    """The index entries of ``out`` (checked against ``header``) and the jobs to run.
+
+    With the lock held: removes the ``.part`` files a killed writer left, drops
+    from the index (and reports) each ``ok`` run that has to be made again, and
+    rewrites the index, which also proves the directory writable.
+    """
+    entries = read_index(out, batch.kind, header["scene"], header["vary"])
+    remove_parts(out)
+    pending, redo = [], []
+    for job in batch.jobs:
+        done, why = _check_done(entries.get(job.run), job, out, storage)
+        if not done:
+            pending.append(job)
+        if why is not None:
+            redo.append(f"{job.run}: {why}; running it again")
+            del entries[job.run]  # the index lists only runs that are done or failed
+    for line in redo[:10]:
+        log(line)
+    if len(redo) > 10:
+        log(f"... and {len(redo) - 10} more runs to make again")
+    write_index(out, header, entries)
+    return entries, pending
+
+
+#: The largest batch the default ``members`` makes: beyond it the per-run cost
+#: no longer falls much, and an interruption would lose more work.
+MAX_MEMBERS = 32
+
+
+def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int) -> list[list[Job]]:
+    """``pending`` in groups that can be integrated together, ``members`` at most each."""
+    groups: dict[str, list[Job]] = {}
+    keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
+    for job in pending:
+        if job.overrides not in keys:
+            scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
+            keys[job.overrides] = batch_key(scene)
+        groups.setdefault(keys[job.overrides], []).append(job)
+    out = []
+    for group in groups.values():
+        size = members or min(MAX_MEMBERS, -(-len(group) // max(workers, 1)))
+        out += [group[i : i + size] for i in range(0, len(group), size)]
+    return out
+
+
+def _store(
+    out: Path, header: dict, entries: dict, chunk: list[Job], outcome: list, storage: Storage
+) -> None:
+    """Write the files of a finished chunk, then its index entries.
+
+    Raises
+    ------
+    StoreFailed
+        If a write fails: the runs of the chunk written so far are indexed if
+        the disk still takes the index, so a rerun makes only the others.
+    """
+    stored = False
+    try:
+        for job, (entry, data) in zip(chunk, outcome, strict=True):
+            name, record = None, {}
+            if data is not None:
+                name = f"{job.run}.npz"
+                write_atomic(out / name, data)
+                record = file_record(data)
+            entries[job.run] = {
+                "run": job.run,
+                "file": name,
+                **record,
+                "stored": str(storage),
+                "seed": job.seed,
+                "values": plain(dict(job.values)),
+                **entry,
+            }
+            stored = True
+        write_index(out, header, entries)
+    except OSError as exc:
+        if stored:
+            try:
+                write_index(out, header, entries)
+            except OSError:
+                pass
+        raise StoreFailed(
+            f"writing into {out} failed ({one_line(exc)}); the runs stored before are "
+            f"kept in {out / INDEX}; rerun the same command to complete the others"
+        ) from None
+
+
+def _check_done(entry: dict | None, job: Job, out: Path, storage: Storage):
+    """``(done, why)``: whether ``entry`` of the index is ``job`` done as
+    ``storage`` asks, and if it was ``ok`` but is not done, why not."""
+    if (
+        entry is None
+        or entry.get("status") != "ok"
+        or entry.get("seed") != job.seed
+        or entry.get("values") != plain(dict(job.values))
+    ):
+        return False, None
+    stored = stored_as(entry)
+    if not stored.covers(storage):
+        return False, f"it stored {stored}, --store {storage} asks for more"
+    if entry.get("file") is None:
+        if stored.keep == "summary" and entry.get("summary"):
+            return True, None
+        return False, "its entry names no file"
+    path = out / entry["file"]
+    problem = check_file(path, entry)
+    if problem is not None:
+        return False, f"{entry['file']} is {problem}"
+    if "sha256" not in entry:  # made before checksums: record them now
+        entry |= file_record(path.read_bytes())
+    return True, None
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def _validate(
+    batch: Batch, workers: int | None, scheduler: str | None, members: int | None
+) -> None:
+    """Every job's scene valid, names distinct, options sane: before anything runs."""
+    jobs = batch.jobs
+    if not jobs:
+        raise EnsembleError("nothing to run: no jobs")
+    if len({j.run for j in jobs}) != len(jobs):
+        raise EnsembleError("two jobs have the same name (a seed or point given twice)")
+    if scheduler is not None and workers is not None:
+        raise EnsembleError(
+            "--workers is for local processes; with --scheduler the cluster decides"
+        )
+    if workers is not None and workers < 0:
+        raise EnsembleError(f"--workers must be >= 0, got {workers}")
+    if members is not None and (isinstance(members, bool) or members < 1):
+        raise EnsembleError(f"--members must be >= 1, got {members}")
+    checked: set[tuple[str, ...]] = set()
+    for job in jobs:  # cheap: scenes of one parameter set share a cached spectrum
+        if job.overrides not in checked:
+            try:
+                scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
+            except SceneError as exc:
+                raise EnsembleError(f"{job.run} ({', '.join(job.overrides)}): {exc}") from None
+            checked.add(job.overrides)
+
+
+def _outcome(value: object, size: int) -> list[tuple[dict, bytes | None]]:
+    """A chunk's outcome from what its task gave: its runs, or the exception
+    that lost them all (a worker died, the cluster lost the task)."""
+    if isinstance(value, Exception):
+        return [(failure(value), None)] * size
+    return value
+
+
+def override_keys(overrides: Iterable[str]) -> set[str]:
+    return {item.partition("=")[0].strip() for item in overrides}
+
+
+def _bar(total: int, initial: int, desc: str, enabled: bool):
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, desc=desc, unit="run", disable=not enabled)
+    bar.set_postfix(failed=0, refresh=False)
+    return bar

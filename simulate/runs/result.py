@@ -1,0 +1,116 @@
+"""What a run returns: its fields, its work and its summary (:class:`RunResult`)."""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from simulate.runs.analysis import classify_pattern, dominant_period, flow_stats, wave_size
+
+__all__ = ["RunResult"]
+
+
+@dataclass
+class RunResult:
+    """Fields and work of one run (SI).
+
+    ``eps`` and ``c`` (``c/c*``, the local concentration) have shape
+    ``(n_t, N)`` on the final grid, ``z`` the node positions at the last save,
+    ``L`` the length at each save, ``Q`` the volume flux at the nodes [m^3/s].
+    """
+
+    scene: object
+    t: np.ndarray
+    z: np.ndarray
+    L: np.ndarray
+    eps: np.ndarray
+    c: np.ndarray
+    Q: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    work: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The observables of :mod:`simulate.runs.analysis` over the last ten periods."""
+        sc = self.scene
+        n_ok = int(np.sum(np.all(np.isfinite(self.eps), axis=1)))
+        if n_ok < 2:  # nothing to analyse: the run failed at its start
+            return {
+                "status": self.status,
+                "message": self.message,
+                "seed": sc.initial.seed,
+                "t_end_s": float(self.t[0]) if n_ok else None,
+                "work": self.work,
+            }
+        period = sc.period_s or (self.t[-1] - self.t[0]) / 10
+        dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
+        w = max(2, min(n_ok, int(round(10 * period / dt)) + 1))
+        sl = slice(n_ok - w, n_ok)
+        a = sc.parameters.a * (1 + self.eps[sl])
+        L_end = float(self.L[n_ok - 1])
+        periodic = sc.tube.boundary == "periodic"
+        size = wave_size(a, L_end, periodic)
+        net, osc = flow_stats(self.Q[sl])
+        # The finite-volume end nodes own half cells: the volume is the trapezoid sum.
+        w = np.ones(self.eps.shape[-1])
+        if not periodic:
+            w[[0, -1]] = 0.5
+        v0 = np.sum(w * (1 + self.eps[0]) ** 2) * self.L[0]
+        v1 = np.sum(w * (1 + self.eps[n_ok - 1]) ** 2) * self.L[n_ok - 1]
+        drift = float((v1 - v0) / v0)
+        out = {
+            "status": self.status,
+            "message": self.message,
+            "seed": sc.initial.seed,
+            "t_end_s": float(self.t[n_ok - 1]),
+            "length_m": L_end,
+            "wave_size_m": size,
+            "wave_size_over_lambda_lin": size / sc.lambda_lin_m if sc.lambda_lin_m else None,
+            "period_s": dominant_period(self.eps[sl], dt),
+            "net_flow_m3_per_s": net,
+            "osc_flow_m3_per_s": osc,
+            "max_abs_eps": float(np.abs(self.eps[sl]).max()),
+            "volume_drift": drift if sc.growth is None else None,
+            "pattern": classify_pattern(self.eps[sl]) if periodic else None,
+            "work": self.work,
+        }
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` with the arrays and a ``meta`` JSON string."""
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            ours = version("active-tube")
+        except PackageNotFoundError:  # pragma: no cover - running from a checkout
+            ours = "unknown"
+        meta = {
+            "scene": self.scene.to_dict(),
+            "name": self.scene.name,
+            "seed": self.scene.initial.seed,
+            "status": self.status,
+            "message": self.message,
+            "c_is": "local concentration c/c*",
+            "work": self.work,
+            "versions": {
+                "active-tube": ours,
+                "numpy": np.__version__,
+                "python": platform.python_version(),
+            },
+        }
+        path = Path(path)
+        np.savez_compressed(
+            path,
+            t=self.t,
+            z=self.z,
+            L=self.L,
+            eps=self.eps,
+            c=self.c,
+            Q=self.Q,
+            meta=json.dumps(meta),
+        )
+        return path

@@ -1,0 +1,296 @@
+r"""Run scenes: build the solver a scene asks for, integrate, and keep the results
+(:class:`~simulate.runs.result.RunResult`).
+
+Solvers are registered by name in :data:`SOLVERS` (``spectral``, ``fd``); both
+use the same vector field (:mod:`simulate.engine.vector_field`) and the same
+compiled integration (:mod:`simulate.engine.integrate`).
+
+Growing tubes
+-------------
+The tube grows uniformly, :math:`L(t)=L_0+vt`: material is inserted
+everywhere, so a material point keeps its relative position
+:math:`\xi=z/L(t)` and the intensive fields (:math:`\epsilon`, :math:`g`) are
+carried with it unchanged.  In :math:`\xi` the equations are the original
+ones with :math:`\partial_z=L(t)^{-1}\partial_\xi`: the grid spacing grows
+with the tube, which is exactly the paper's "changing dynamically the mesh
+size".  (In the lab frame this is the original model plus the stretching flow
+:math:`-(\dot L/L)\,z\,\partial_z` of the tube material; its rate
+:math:`\dot L/L` is three orders of magnitude below the oscillation frequency
+for the paper's protocol.)  Each time the length doubles the number of points
+doubles and the fields are interpolated (spectrally on the Fourier grid,
+linearly on the finite-volume grid).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from simulate.engine.integrate import integrate
+from simulate.engine.vector_field import node_flux, tendencies
+from simulate.scenes.initial import initial_state, resample
+from simulate.runs.result import RunResult
+from simulate.runs.solver import SOLVERS, build_solver
+
+__all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
+
+
+class RunFailed(RuntimeError):
+    """A run stopped early; ``result`` holds what it had computed."""
+
+    def __init__(self, message: str, result: RunResult):
+        super().__init__(message)
+        self.result = result
+
+
+#: A radius below this fraction of a* counts as zero: the error control would
+#: otherwise shrink the step towards the singularity until it gives up.
+RADIUS_FLOOR = 1e-3
+
+
+def batch_key(scene) -> str:
+    """What must be equal for scenes to be integrated as one batch.
+
+    Everything but the ``[initial]`` section: the members of a batch share the
+    solver, the tube (and its growth) and the save times, and differ only in
+    their initial states (seeds, noise, modes).
+    """
+    data = scene.to_dict()
+    data.pop("initial", None)
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+def run(scene, *, progress: bool = False) -> RunResult:
+    """Integrate ``scene`` and return its :class:`RunResult`.
+
+    Raises
+    ------
+    RunFailed
+        If the run stopped early (the result up to that time is attached).
+    """
+    (result,) = run_many([scene], progress=progress)
+    if result.status != "ok":
+        raise RunFailed(result.message, result)
+    return result
+
+
+def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
+    """Integrate scenes that differ only in ``[initial]`` as one batch.
+
+    The engine advances all members in one compiled call per chunk
+    (:func:`simulate.engine.integrate.integrate`, ``vmap`` over the members),
+    each with its own step size and error control, so every member meets its
+    tolerance; a member that fails stops and its result (``status ==
+    "failed"``) holds what it had computed.
+
+    In each result's ``work``, ``steps``, ``rejected``, ``nfev`` (right-hand
+    sides) and the chosen step sizes are the member's own; ``wall_s`` (the
+    integration) and ``compile_s`` (compiling its programs, 0 when cached) are
+    the batch's, shared by ``batch_size`` members.
+
+    Raises
+    ------
+    ValueError
+        If the scenes differ in more than ``[initial]`` (see :func:`batch_key`).
+    InitialStateError
+        If a member's initial state is invalid (nothing is run).
+    """
+    scenes = list(scenes)
+    if not scenes:
+        return []
+    if len({batch_key(sc) for sc in scenes}) > 1:
+        raise ValueError("run_many: the scenes differ in more than [initial]")
+    scene = scenes[0]
+    M = len(scenes)
+    nu, tube = scene.numerics, scene.tube
+    L0 = tube.length_m
+    growth = scene.growth
+    t_save = np.arange(
+        0.0, scene.run.t_end_s + 0.5 * scene.run.save_every_s, scene.run.save_every_s
+    )
+    t_save[-1] = min(t_save[-1], scene.run.t_end_s)
+
+    def length(t):
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        if growth is None:
+            return np.full_like(t, L0)
+        return np.minimum(L0 + growth.rate_m_per_s * t, growth.final_length_m)
+
+    # Segments between refinements (one segment without growth).
+    bounds = [0.0]
+    sizes = [nu.n]
+    if growth is not None:
+        L_seg = L0
+        while 2 * L_seg < growth.final_length_m:
+            L_seg *= 2
+            bounds.append((L_seg - L0) / growth.rate_m_per_s)
+            sizes.append(sizes[-1] * 2)
+    bounds.append(math.inf)
+
+    bar = _progress_bar(scene, M, float(t_save[-1])) if progress else None
+
+    frames: list[list[np.ndarray]] = [[] for _ in range(M)]
+    fluxes: list[list[np.ndarray]] = [[] for _ in range(M)]  # q at the nodes, per frame
+    # the stress solve's iterations at the saved frames, summed, and the frames
+    solve_its, solve_frames = np.zeros(M), np.zeros(M, dtype=int)
+    times: list[list[float]] = [[] for _ in range(M)]
+    status, message = ["ok"] * M, [""] * M
+    work = [
+        {"steps": 0, "rejected": 0, "nfev": 0, "wall_s": 0.0, "compile_s": 0.0, "batch_size": M}
+        for _ in range(M)
+    ]
+    # the step sizes the controller chose, over all segments (the clipped last step aside)
+    h_min, h_max = np.full(M, np.inf), np.zeros(M)
+    h_sum, h_count = np.zeros(M), np.zeros(M)
+    live = list(range(M))  # members still running, in the order of ``y``
+    y = None
+    grid = solver = None
+    spectral = nu.method == "spectral"
+    periodic = tube.boundary == "periodic"
+    for seg, n in enumerate(sizes):
+        grid, solver = build_solver(scene, n)
+        t0 = bounds[seg]
+        if y is None:
+            y = np.concatenate(
+                [initial_state(sc.initial, tube.boundary, grid, L0, solver) for sc in scenes]
+            )
+        else:
+            y = resample(y, n, spectral, periodic)
+        inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
+        seg_t = np.concatenate([[t0], inside])
+        if t0 < bounds[seg + 1] < t_save[-1]:
+            seg_t = np.concatenate([seg_t, [bounds[seg + 1]]])
+        if len(seg_t) < 2:
+            continue
+        res = integrate(
+            tendencies,
+            y - 1.0,
+            seg_t,
+            solver.problem,
+            method=nu.stepper,
+            rtol=nu.rtol,
+            atol=nu.atol,
+            dt=nu.dt_s,  # without it, the first step from Hairer's estimate
+            radius_floor=RADIUS_FLOOR,
+            observe=node_flux,
+            progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
+        )
+        chose = np.isfinite(res.h_mean)
+        h_min[live] = np.where(chose, np.fmin(h_min[live], res.h_min), h_min[live])
+        h_max[live] = np.where(chose, np.fmax(h_max[live], res.h_max), h_max[live])
+        h_sum[live] += np.where(chose, res.h_mean * res.steps, 0.0)
+        h_count[live] += np.where(chose, res.steps, 0)
+        survivors = []
+        for row, i in enumerate(live):
+            work[i]["steps"] += int(res.steps[row])
+            work[i]["rejected"] += int(res.rejected[row])
+            work[i]["nfev"] += int(res.nfev[row])
+            work[i]["wall_s"] += res.wall_s
+            work[i]["compile_s"] += res.compile_s
+            saved = int(res.saved[row])
+            keep = np.isin(seg_t[:saved], t_save)
+            keep[0] = seg == 0
+            q, its = res.extra["observed"]
+            for j in np.flatnonzero(keep):
+                frames[i].append(1.0 + res.y[row, j])
+                fluxes[i].append(q[row, j])
+                times[i].append(seg_t[j])
+            solve_its[i] += float(np.nansum(its[row, :saved]))
+            solve_frames[i] += saved
+            if res.status[row] != "ok":
+                status[i] = "failed"
+                message[i] = _failure_message(res, row, grid, length, nu)
+            elif res.interrupted:
+                status[i], message[i] = (
+                    "interrupted",
+                    f"interrupted at t = {seg_t[saved - 1]:.6g} s",
+                )
+            else:
+                survivors.append((row, saved))
+        live = [live[row] for row, _ in survivors]
+        if not live or res.interrupted:
+            break
+        y = np.stack([1.0 + res.y[row, saved - 1] for row, saved in survivors])
+    if bar is not None:
+        bar.close()
+    results = []
+    for i, sc in enumerate(scenes):
+        chose = h_count[i] > 0
+        work[i] |= {
+            "dt_min_s": float(h_min[i]) if chose else None,
+            "dt_mean_s": float(h_sum[i] / h_count[i]) if chose else None,
+            "dt_max_s": float(h_max[i]) if chose else None,
+        }
+        count = solve_frames[i]
+        work[i]["solve_iterations"] = float(solve_its[i] / count) if count else 0.0
+        results.append(
+            _result(
+                sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i]
+            )
+        )
+    return results
+
+
+def _periods(scene, t: float) -> float:
+    return t / scene.period_s if scene.period_s else t
+
+
+def _progress_bar(scene, M: int, t_end: float):
+    """A bar that counts linear periods (seconds for a scene with none)."""
+    from tqdm import tqdm
+
+    desc = scene.name if M == 1 else f"{scene.name} x{M}"
+    unit = "periods" if scene.period_s else "s"
+    total = _periods(scene, t_end)
+    fmt = "{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}, {rate_fmt}]"
+    return tqdm(total=total, desc=desc, unit=unit[:-1], bar_format=fmt, leave=False)
+
+
+def _failure_message(res, row: int, grid, length, nu) -> str:
+    """The one-line cause of a member's failure, for its result and the index."""
+    t = float(res.t_stop[row])
+    kind = res.message[row]
+    if kind == "radius":
+        A = 1.0 + res.stop[row][0]
+        j = int(np.argmin(A))
+        z = float(grid.nodes(length(np.array([t])))[0, j])
+        return f"radius reached zero (a < {RADIUS_FLOOR:g} a*) at z = {z:.4g} m, t = {t:.6g} s"
+    if kind == "fixed step":
+        return (
+            f"the fixed step dt = {nu.dt_s:.3g} s left the physical states (radius through "
+            f"zero or overflow) at t = {t:.6g} s; use a smaller dt_s"
+        )
+    if kind == "step size collapsed":
+        return f"step size collapsed below {1e-9 * max(1.0, t):.3g} s at t = {t:.6g} s"
+    return f"{kind} at t = {t:.6g} s"
+
+
+def _result(scene, grid, length, frames, fluxes, times, status, message, work) -> RunResult:
+    """One member's :class:`RunResult`: everything on the final grid (a growing
+    tube's earlier frames and fluxes resampled to it)."""
+    spectral = scene.numerics.method == "spectral"
+    periodic = scene.tube.boundary == "periodic"
+    N = grid.size
+
+    def on_final(f):
+        return resample(f, grid.n, spectral, periodic) if f.shape[-1] != N else f
+
+    stack = np.stack([on_final(f) for f in frames])
+    q = np.stack([on_final(f) for f in fluxes])
+    t = np.asarray(times)
+    Ls = length(t)
+    eps = np.sqrt(stack[:, 0]) - 1.0
+    return RunResult(
+        scene=scene,
+        t=t,
+        z=grid.nodes(Ls[-1:])[0],
+        L=Ls[:, 0],
+        eps=eps,
+        c=stack[:, 1] / (1 + eps) ** 2,
+        Q=q * (math.pi * scene.parameters.a**2),
+        status=status,
+        message=message,
+        work=work,
+    )

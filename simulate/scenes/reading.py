@@ -1,0 +1,359 @@
+r"""Scenes: one TOML file that says everything about one run, validated at load time.
+
+A scene has the sections below; every key is optional and every section too,
+so an empty file is a valid scene (a periodic tube of :math:`2\lambda_{lin}`,
+Gaussian noise of standard deviation 0.01 on the radius, 60 linear periods,
+finite volumes, 256 points).  Lengths may be given in units of the linear
+wavelength :math:`\lambda_{lin}` and times in linear periods
+:math:`2\pi/\omega`; both come from :func:`stability.spectrum.analyse`, computed
+once per load.  The dataclasses hold SI values only.
+
+==============  ==============================================================
+section         keys (default)
+==============  ==============================================================
+[parameters]    the names of :class:`stability.parameters.Parameters` (paper values)
+[model]         ``coupling`` ("local")
+[effects]       one bool per name in :data:`stability.model.EFFECTS` (all true)
+[tube]          ``length`` in λ_lin (2.0) or ``length_m``; ``boundary`` ("periodic")
+[flow]          ``J_net``, ``J_osc`` in m³/s (0.0); ``omega`` ("linear" or rad/s);
+                required by, and only allowed with, ``boundary = "flow"``:
+                :math:`Q(0,t)=J_{net}+J_{osc}\cos\omega t`
+[growth]        ``final_length`` in λ_lin or ``final_length_m``; ``duration_periods``
+                or ``rate_m_per_s``: the tube grows linearly from its length
+[initial]       ``noise`` (0.01) or ``mode`` with ``amplitude`` (1e-6); ``seed`` (0);
+                ``noise_basis`` ("modes" or "white"); ``noise_modes`` (32)
+[run]           ``periods`` (60) or ``t_end_s``; ``save_every_s`` (period/10, else t_end/600)
+[numerics]      ``method`` ("fd", or "spectral" for a periodic tube); ``n`` (128 per
+                λ_lin of the tube); ``rtol`` (1e-5, relative to the deviation from the
+                uniform state) or ``dt_s`` (fixed steps); ``atol`` (1e-16);
+                ``stepper`` ("dopri5", "tsit5", "bs32");
+                ``regularisation`` ("cutoff" or "resolve"); ``cutoff_fraction`` (1.0)
+==============  ==============================================================
+
+Boundaries: ``"periodic"``; ``"closed"``, radius and concentration held at their
+equilibrium values at both ends (the paper's Methods; fluid still passes the
+ends); ``"sealed"``, zero flux of fluid and chemical at both ends; ``"flow"``,
+the flux of [flow] imposed at :math:`z=0` and the radius at equilibrium at
+:math:`z=L`.  Noise with ``noise_basis = "modes"`` is drawn on the first
+``noise_modes`` modes of the tube, so one seed gives one physical field at
+every grid size; ``"white"`` is the paper's independent noise per grid point.
+
+Errors are :class:`SceneError`, one line naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from stability.model import EFFECTS, Model
+from stability.parameters import Parameters
+
+__all__ = [
+    "BOUNDARIES",
+    "METHODS",
+    "NOISE_BASES",
+    "REGULARISATIONS",
+    "SCENES_DIR",
+    "SECTIONS",
+    "STEPPERS",
+    "Flow",
+    "Growth",
+    "Initial",
+    "Numerics",
+    "Run",
+    "Scene",
+    "SceneError",
+    "Tube",
+    "load_scene",
+    "scene_from_dict",
+    "shipped_scenes",
+]
+
+BOUNDARIES: tuple[str, ...] = ("periodic", "closed", "sealed", "flow")
+METHODS: tuple[str, ...] = ("spectral", "fd")
+STEPPERS: tuple[str, ...] = ("dopri5", "tsit5", "bs32")
+REGULARISATIONS: tuple[str, ...] = ("cutoff", "resolve")
+NOISE_BASES: tuple[str, ...] = ("modes", "white")
+
+#: The keys each section accepts.
+SECTIONS: dict[str, tuple[str, ...]] = {
+    "parameters": (),  # checked by Parameters
+    "model": ("coupling",),
+    "effects": EFFECTS,
+    "tube": ("length", "length_m", "boundary"),
+    "flow": ("J_net", "J_osc", "omega"),
+    "growth": ("final_length", "final_length_m", "duration_periods", "rate_m_per_s"),
+    "initial": (
+        "noise",
+        "mode",
+        "amplitude",
+        "direction",
+        "state",
+        "seed",
+        "noise_basis",
+        "noise_modes",
+    ),
+    "run": ("periods", "t_end_s", "save_every_s"),
+    "numerics": (
+        "method",
+        "n",
+        "rtol",
+        "atol",
+        "dt_s",
+        "stepper",
+        "regularisation",
+        "cutoff_fraction",
+    ),
+}
+
+# Keys that say the same thing another way: an override of one drops the others
+# from the file, so ``--set tube.length_m=0.01`` works on a scene giving ``length``.
+_ALTERNATIVES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("tube", "length"): ("length_m",),
+    ("tube", "length_m"): ("length",),
+    ("growth", "final_length"): ("final_length_m",),
+    ("growth", "final_length_m"): ("final_length",),
+    ("growth", "duration_periods"): ("rate_m_per_s",),
+    ("growth", "rate_m_per_s"): ("duration_periods",),
+    ("initial", "noise"): ("mode", "amplitude", "direction", "state"),
+    ("initial", "mode"): ("noise", "state"),
+    ("initial", "amplitude"): ("noise", "state"),
+    ("initial", "state"): ("noise", "mode", "amplitude", "direction"),
+    ("run", "periods"): ("t_end_s",),
+    ("run", "t_end_s"): ("periods",),
+    ("numerics", "rtol"): ("dt_s",),
+    ("numerics", "dt_s"): ("rtol",),
+}
+
+
+class SceneError(ValueError):
+    """A scene cannot be loaded; the one-line message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Tube:
+    """The tube: its (initial) length in m and its boundary condition."""
+
+    length_m: float
+    boundary: str
+
+
+@dataclass(frozen=True)
+class Flow:
+    """The flux imposed at z = 0: :math:`J_{net}+J_{osc}\\cos\\omega t` (m³/s, rad/s)."""
+
+    J_net: float
+    J_osc: float
+    omega_rad_per_s: float
+
+
+@dataclass(frozen=True)
+class Growth:
+    """Linear growth of the tube from its initial length to ``final_length_m``."""
+
+    final_length_m: float
+    rate_m_per_s: float
+
+
+@dataclass(frozen=True)
+class Initial:
+    """The initial perturbation of the radius strain ε (the chemical starts uniform).
+
+    ``kind`` is ``"noise"`` (``amplitude`` is the standard deviation, ``mode`` is
+    0) or ``"mode"`` (one mode number ``mode`` of ``amplitude``).  ``noise_basis``
+    and ``noise_modes`` only matter for noise.  ``direction`` (mode only,
+    periodic tubes): 0 for a cosine of the radius (a standing wave, which the
+    mirror symmetry keeps for a long time), +1 or -1 for the linear mode that
+    travels towards +z or -z (radius and chemical from its eigenvector).
+    ``"state"``: the last complete frame of a saved run (``state``, the path of
+    its ``.npz``, relative to the working directory), radius and chemical,
+    resampled to this scene's grid: a run continued (its clock starts again at 0).
+    """
+
+    kind: str
+    amplitude: float
+    mode: int
+    seed: int
+    noise_basis: str
+    noise_modes: int
+    direction: int = 0
+    state: str | None = None
+
+
+@dataclass(frozen=True)
+class Run:
+    """End time and save interval of a run (s)."""
+
+    t_end_s: float
+    save_every_s: float
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation and time stepping; ``dt_s`` is None for error-controlled steps."""
+
+    method: str
+    n: int
+    rtol: float
+    atol: float
+    dt_s: float | None
+    stepper: str
+    regularisation: str
+    cutoff_fraction: float
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene, all SI, with the linear-theory numbers it was resolved with."""
+
+    name: str
+    source: str
+    parameters: Parameters
+    coupling: str
+    effects: frozenset[str]
+    tube: Tube
+    flow: Flow | None
+    growth: Growth | None
+    initial: Initial
+    run: Run
+    numerics: Numerics
+    lambda_lin_m: float | None
+    period_s: float | None
+    omega_rad_per_s: float | None
+    band_edge_k_per_m: float | None
+
+    @property
+    def resolution_warning(self) -> str | None:
+        """One line if ``[numerics] n`` gives fewer points per λ_lin than the
+        convergence study needs (:data:`simulate.scenes.rules.MIN_POINTS_PER_LAMBDA`)."""
+        from simulate.scenes.rules import MIN_POINTS_PER_LAMBDA
+
+        if not self.lambda_lin_m:
+            return None
+        cells = self.numerics.n * self.lambda_lin_m / self.tube.length_m
+        if cells >= MIN_POINTS_PER_LAMBDA:
+            return None
+        return (
+            f"{self.name}: [numerics] n = {self.numerics.n} is {cells:.1f} points per "
+            f"lambda_lin on this tube, below the {MIN_POINTS_PER_LAMBDA} the convergence "
+            f"study needs (errors of eps above ~5 %); the default follows the tube"
+        )
+
+    @property
+    def model(self) -> Model:
+        """The :class:`stability.model.Model` of this scene."""
+        return Model(coupling=self.coupling, effects=self.effects)
+
+    def to_dict(self) -> dict:
+        """The scene as plain TOML-like data in SI keys, every default filled in.
+
+        :func:`scene_from_dict` turns it back into an equal scene (given the same
+        ``source``); it is JSON-serialisable.
+        """
+        i, nu = self.initial, self.numerics
+        if i.kind == "noise":
+            initial: dict = {"noise": i.amplitude}
+        elif i.kind == "state":
+            initial = {"state": i.state}
+        else:
+            initial = {"mode": i.mode, "amplitude": i.amplitude, "direction": i.direction}
+        initial |= {"seed": i.seed, "noise_basis": i.noise_basis, "noise_modes": i.noise_modes}
+        numerics: dict = {"method": nu.method, "n": nu.n}
+        numerics |= {"rtol": nu.rtol} if nu.dt_s is None else {"dt_s": nu.dt_s}
+        numerics |= {
+            "atol": nu.atol,
+            "stepper": nu.stepper,
+            "regularisation": nu.regularisation,
+            "cutoff_fraction": nu.cutoff_fraction,
+        }
+        out: dict = {
+            "parameters": self.parameters.as_dict(),
+            "model": {"coupling": self.coupling},
+            "effects": {e: e in self.effects for e in EFFECTS},
+            "tube": {"length_m": self.tube.length_m, "boundary": self.tube.boundary},
+        }
+        if self.flow is not None:
+            f = self.flow
+            out["flow"] = {"J_net": f.J_net, "J_osc": f.J_osc, "omega": f.omega_rad_per_s}
+        if self.growth is not None:
+            g = self.growth
+            out["growth"] = {"final_length_m": g.final_length_m, "rate_m_per_s": g.rate_m_per_s}
+        out["initial"] = initial
+        out["run"] = {"t_end_s": self.run.t_end_s, "save_every_s": self.run.save_every_s}
+        out["numerics"] = numerics
+        return out
+
+
+# ----------------------------------------------------------------------
+# Loading
+# ----------------------------------------------------------------------
+# Beside this module, not importlib.resources.files("simulate"): when a test tree
+# has a ``simulate/`` folder without ``__init__.py`` on sys.path, ``simulate``
+# becomes a namespace package and files() answers that folder instead.
+SCENES_DIR = Path(__file__).resolve().parent
+
+
+def shipped_scenes() -> tuple[str, ...]:
+    """Names of the scenes shipped in ``simulate/scenes/``."""
+    return tuple(sorted(p.stem for p in SCENES_DIR.glob("*.toml")))
+
+
+def load_scene(source: str | Path, overrides: Sequence[str] = ()) -> Scene:
+    """Load and validate a scene.
+
+    Parameters
+    ----------
+    source
+        A path to a TOML file, or the bare name of a shipped scene (``"fig3"``).
+    overrides
+        ``"section.key=VALUE"`` items applied before validation; VALUE is read as
+        a TOML value, else taken as a bare string.  An override replaces the
+        file's value and its alternative forms (``length`` for ``length_m``, ...).
+
+    Raises
+    ------
+    SceneError
+        For a missing file, invalid TOML or any invalid key.
+    """
+    path = Path(source)
+    where = str(source)
+    if not path.is_file():
+        name = str(source).removesuffix(".toml")
+        if "/" in name or "\\" in name or name not in shipped_scenes():
+            raise SceneError(
+                f"no scene file or shipped scene named {str(source)!r}; "
+                f"shipped: {', '.join(shipped_scenes())}"
+            )
+        path = SCENES_DIR / f"{name}.toml"
+        where = path.name
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{where}: not valid TOML: {_one_line(exc)}") from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{where}: not valid TOML: not UTF-8 ({exc.reason})") from None
+    except OSError as exc:
+        raise SceneError(f"{where}: cannot read: {exc.strerror}") from None
+    from simulate.scenes.rules import build
+
+    return build(data, str(path), where, overrides)
+
+
+def scene_from_dict(
+    data: Mapping, source: str = "<dict>", *, overrides: Sequence[str] = ()
+) -> Scene:
+    """Validate a scene given as TOML-like data (as :meth:`Scene.to_dict` returns).
+
+    ``source`` names the scene in error messages and gives :attr:`Scene.name`.
+    """
+    from simulate.scenes.rules import build
+
+    return build(copy.deepcopy(dict(data)), source, source, overrides)
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split())

@@ -1,0 +1,1 @@
+"""Travelling waves: Newton's method in the moving frame, continuation, Bloch spectra."""

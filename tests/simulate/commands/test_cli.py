@@ -1,0 +1,81 @@
+"""The ``simulate`` command through subprocesses: output, errors, failed runs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+
+def simulate(*args, cwd):
+    return subprocess.run(
+        [sys.executable, "-m", "simulate.commands.main", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+    )
+
+
+def test_run_writes_npz_and_json_summary(tmp_path):
+    out = tmp_path / "mode.npz"
+    r = simulate("run", "mode", "--quiet", "--json", "-o", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["wave_size_over_lambda_lin"] == 1.0
+    data = np.load(out)
+    meta = json.loads(str(data["meta"]))
+    assert meta["seed"] == 0 and meta["scene"]["tube"]["boundary"] == "periodic"
+    assert data["eps"].shape[0] == data["t"].shape[0] == data["Q"].shape[0]
+
+
+def test_bad_scene_is_one_line_and_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tube]\nlength = -1\n")
+    r = simulate("run", str(bad), cwd=tmp_path)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "length" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_failed_run_says_why_writes_partial_result_and_exits_1(tmp_path):
+    # Fixed steps far beyond the explicit stability limit: the state blows up.
+    out = tmp_path / "blow.npz"
+    r = simulate(
+        "run",
+        "fig3",
+        "--quiet",
+        "--set",
+        "numerics.dt_s=100.0",
+        "--set",
+        "run.save_every_s=500.0",
+        "--set",
+        "run.periods=30",
+        "-o",
+        str(out),
+        cwd=tmp_path,
+    )
+    assert r.returncode == 1
+    assert "Traceback" not in r.stderr and "run failed" in r.stderr
+    data = np.load(out)
+    assert np.all(np.isfinite(data["eps"]))  # only what was computed before the failure
+    assert json.loads(str(data["meta"]))["status"] == "failed"
+
+
+def test_travelling_start_needs_a_periodic_tube_and_a_mode(tmp_path):
+    r = simulate(
+        "run",
+        "fig2_closed",
+        "--quiet",
+        "--set",
+        "initial.mode=1",
+        "--set",
+        "initial.amplitude=1e-3",
+        "--set",
+        "initial.direction=1",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 2 and "periodic" in r.stderr and "Traceback" not in r.stderr
+    r = simulate("run", "fig3", "--quiet", "--set", "initial.direction=1", cwd=tmp_path)
+    assert r.returncode == 2 and "direction needs mode" in r.stderr

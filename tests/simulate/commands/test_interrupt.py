@@ -1,0 +1,88 @@
+"""An interrupted run keeps what it had computed (issue 15, item 6).
+
+The engine runs in chunks of saves; Ctrl-C or SIGTERM takes effect at the end
+of a chunk.  In-process, an interrupt raised from the progress callback (where
+a signal's KeyboardInterrupt surfaces) stops the run with status
+``interrupted`` and its frames so far; continuing from them
+(``[initial] state``) reaches the uninterrupted run's final state to within
+the tolerance.  Through the command line, SIGINT and SIGTERM write the partial
+result and exit with status 130.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from simulate.runs.runner import RunFailed, run
+from simulate.scenes.reading import load_scene
+
+GRID = ['numerics.method="fd"', "numerics.n=64", "initial.noise_modes=16"]
+SETS = [*GRID, "run.periods=13"]
+
+
+def test_an_interrupted_run_keeps_its_frames_and_continues_to_the_same_state(tmp_path, monkeypatch):
+    import simulate.engine.integrate as I
+
+    whole = run(load_scene("fig3", SETS))
+    calls = {"n": 0}
+    real = I.integrate
+
+    def interrupted_after_one_chunk(*args, **kwargs):
+        def progress(t):
+            calls["n"] += 1
+            raise KeyboardInterrupt
+
+        return real(*args, **{**kwargs, "progress": progress})
+
+    monkeypatch.setattr("simulate.runs.runner.integrate", interrupted_after_one_chunk)
+    with pytest.raises(RunFailed) as info:
+        run(load_scene("fig3", SETS))
+    part = info.value.result
+    assert part.status == "interrupted" and "interrupted at t =" in part.message
+    assert calls["n"] == 1 and len(part.t) == I.CHUNK + 1  # one chunk of saves, and frame 0
+    np.testing.assert_array_equal(part.eps, whole.eps[: len(part.t)])  # the same steps
+    monkeypatch.undo()
+    saved = part.save(tmp_path / "part.npz")
+    rest = float(whole.t[-1] - part.t[-1])
+    cont = run(load_scene("fig3", GRID + [f'initial.state="{saved}"', f"run.t_end_s={rest!r}"]))
+    err = np.linalg.norm(cont.eps[-1] - whole.eps[-1]) / np.linalg.norm(whole.eps[-1])
+    # the continued run restarts its step control at the cut: a difference at the
+    # tolerance's level (rtol 1e-5 of the deviation; measured 4e-6)
+    assert err < 1e-3, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
+    out = tmp_path / "int.npz"
+    cmd = [sys.executable, "-m", "simulate.commands.main", "run", "fig3", "-o", str(out)]
+    cmd += ["--set", 'numerics.method="fd"', "--set", "numerics.n=64"]
+    cmd += ["--set", "initial.noise_modes=16", "--set", "run.periods=100000"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    # wait until the progress bar shows that periods are being integrated
+    seen = b""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        chunk = os.read(proc.stderr.fileno(), 4096)
+        if not chunk:
+            break
+        seen += chunk
+        if b"periods" in seen and b" 0/" not in seen.split(b"\r")[-1]:
+            break
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    text = (seen + err).decode(errors="replace")
+    assert proc.returncode == 130, text[-500:]
+    assert "interrupted at t =" in text and "continue it with" in text
+    with np.load(out) as data:
+        meta = json.loads(str(data["meta"]))
+        assert meta["status"] == "interrupted"
+        assert len(data["t"]) > 1 and np.isfinite(data["eps"]).all()

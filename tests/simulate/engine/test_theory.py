@@ -1,0 +1,187 @@
+"""Simulation against the linear theory of ``stability``, convergence, conservation.
+
+Growth rate and frequency are read from the complex Fourier amplitude of the
+simulated mode by Prony's method (two exponentials, least squares), which
+separates the pair ``s, conj(s)`` exactly; the tolerance is relative to
+``|s|`` (0.5 % spectral, 2 % finite volumes, as the issue asks; measured
+errors are ~1e-8 and ~1e-5).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from simulate.engine.grids import FDGrid, SpectralGrid
+from simulate.engine.integrate import METHODS
+from simulate.runs.runner import build_solver, run
+from simulate.runs.solver import solver_for
+from simulate.scenes.reading import load_scene
+from stability.parameters import Parameters
+from stability.spectrum import analyse, eigenvalues
+
+P = Parameters()
+SPEC = analyse(P)
+LAM, T = SPEC.lambda_lin_m, SPEC.period_s
+
+
+def prony(x: np.ndarray, dt: float) -> np.ndarray:
+    rows = np.stack([x[1:-1], x[:-2]], axis=1)
+    c = np.linalg.lstsq(rows, x[2:], rcond=None)[0]
+    return np.log(np.roots([1, -c[0], -c[1]]).astype(complex)) / dt
+
+
+def mode_run(grid, L, mode, periods=1.5, rtol=1e-10):
+    solver = solver_for(grid, P)
+    z = grid.nodes(np.array([L]))
+    eps = 1e-6 * np.cos(2 * np.pi * mode * z / L)
+    y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
+    ts = np.linspace(0, periods * T, 121)
+    res = solver.integrate(y0, ts, L=L, rtol=rtol, atol=1e-30)
+    e = np.sqrt(res.y[0, :, 0]) - 1
+    return prony(np.fft.rfft(e, axis=-1)[:, mode], ts[1] - ts[0])
+
+
+# (mode, L / lambda_lin): the most unstable mode, its harmonic, a long wave, and a
+# short stable one (lambda = 0.05 lambda_lin, Re s < 0).
+CASES = [(1, 1.0), (2, 2.0), (1, 3.0), (1, 0.05)]
+
+
+@pytest.mark.parametrize("kind,tol", [("spectral", 5e-3), ("fd", 2e-2)])
+@pytest.mark.parametrize("mode,Lf", CASES)
+def test_mode_grows_and_oscillates_as_the_dispersion_relation(kind, tol, mode, Lf):
+    L = Lf * LAM
+    grid = SpectralGrid(32, rtol=1e-13) if kind == "spectral" else FDGrid(48, "periodic")
+
+    def by_imag(s):  # the pair differs in Im s; their real parts may tie
+        return s[np.argsort(s.imag + 1e-3 * s.real)]
+
+    sim = by_imag(mode_run(grid, L, mode))
+    theory = by_imag(eigenvalues(P, np.array([2 * np.pi * mode / L]))[:, 0])
+    if Lf == 0.05:
+        assert theory.real.max() < 0  # the stable case really is stable
+    err = np.abs(sim - theory) / np.abs(theory)
+    assert np.all(err < tol), (sim, theory)
+
+
+def test_stepper_orders():
+    # Fixed steps on a single growing mode: fitted slopes of error against dt.
+    L = LAM
+    grid = SpectralGrid(16, rtol=1e-14)
+    solver = solver_for(grid, P)
+    z = grid.nodes(np.array([L]))
+    eps = 1e-2 * np.cos(2 * np.pi * z / L)
+    y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
+    ts = np.array([0.0, 2 * T])
+    ref = solver.integrate(y0, ts, L=L, rtol=1e-12, atol=1e-16).y[0, -1]
+    for name, method in METHODS.items():
+        errs = []
+        dts = [2 * T / 64, 2 * T / 96, 2 * T / 128]
+        for dt in dts:
+            y = solver.integrate(y0, ts, L=L, method=name, dt=dt).y[0, -1]
+            errs.append(np.abs(y - ref).max())
+        slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+        # measured: 4.6 (dopri5, still rising towards 5), 5.0 (tsit5) and 2.9 (bs32)
+        assert abs(slope - method.q) < 0.6, (name, slope, errs)
+
+
+def test_spectral_converges_exponentially_and_fd_at_second_order():
+    # A nonlinear (eps ~ 5 %) smooth state, 0.3 periods: error against n = 128.
+    L = LAM
+
+    def final(grid):
+        solver = solver_for(grid, P)
+        z = grid.nodes(np.array([L]))
+        x = 2 * np.pi * z / L
+        eps = 0.05 * np.cos(x) + 0.02 * np.sin(2 * x)
+        y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
+        y = solver.integrate(y0, np.array([0, 0.3 * T]), L=L, rtol=1e-11, atol=1e-14).y[0, -1]
+        return np.fft.rfft(y[0])[:8] / grid.size
+
+    ref = final(SpectralGrid(128, rtol=1e-14))
+    spec = [np.abs(final(SpectralGrid(n, rtol=1e-14)) - ref).max() for n in (16, 24, 32)]
+    # exponential: log error falls linearly in n, much faster than any low power
+    assert spec[2] < 1e-3 * spec[0], spec
+    fd = [np.abs(final(FDGrid(n, "periodic")) - ref).max() for n in (32, 64, 128)]
+    slopes = -np.diff(np.log(fd)) / np.log(2)
+    assert np.all((slopes > 1.8) & (slopes < 2.3)), (fd, slopes)
+
+
+@pytest.mark.parametrize("method", ["spectral", "fd"])
+@pytest.mark.parametrize("amplitude", [1e-6, 1e-9])
+def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, amplitude):
+    """The error control scales with the perturbation: at the scenes' default
+    tolerances a mode of amplitude 1e-6 or 1e-9 comes out as the linear solution
+    ``exp(J t) X0`` of the discretised system (J, the right-hand side's Jacobian
+    at the uniform state, by autodiff) to 1e-3 after 10 periods (measured:
+    ~5e-5 at rtol 1e-5).  The numpy engine, whose control was relative to
+    A = (a/a*)^2 ~ 1, had 64 % (1e-6) and 2000x (1e-9) errors here."""
+    sc = load_scene(
+        "mode",
+        [f'numerics.method="{method}"', f"initial.amplitude={amplitude}", "run.periods=10"]
+        + ["numerics.rtol=1e-5", "numerics.atol=1e-16"],  # the defaults, over the file's
+    )
+    r = run(sc)
+    grid, solver = build_solver(sc)
+    L = sc.tube.length_m
+    J = solver.jacobian(np.ones((2, grid.size)), L)
+    A0 = (1 + r.eps[0]) ** 2
+    X0 = np.concatenate([A0 - 1, r.c[0] * A0 - 1])
+    # the periodic grid's operators are circulant: mode 1 (cos, sin of A and g) is
+    # an invariant subspace, and exp(J t) is taken there (the whole J holds fast
+    # decaying modes whose exponential overflows in scaling and squaring)
+    x = 2 * np.pi * grid.nodes(np.array([L]))[0] / L
+    zero = np.zeros_like(x)
+    B = np.stack(
+        [np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]]
+        + [np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]],
+        axis=1,
+    )
+    Bp = np.linalg.pinv(B)
+    assert np.abs(J @ B - B @ (Bp @ J @ B)).max() < 1e-9 * np.abs(J @ B).max()
+    X = B @ (expm(Bp @ J @ B * r.t[-1]) @ (Bp @ X0))
+    u = X[: grid.size]
+    eps_linear = u / (1 + np.sqrt(1 + u))
+    err = np.linalg.norm(r.eps[-1] - eps_linear) / np.linalg.norm(eps_linear)
+    assert err < 1e-3, err
+
+
+@pytest.mark.parametrize("method", ["spectral", "fd"])
+def test_volume_is_conserved_to_round_off_in_periodic_tubes(method):
+    sc = load_scene("fig3", [f"numerics.method={method!r}".replace("'", '"'), "run.periods=5"])
+    summary = run(sc).summary()
+    assert abs(summary["volume_drift"]) < 1e-13
+
+
+CLOSED_FINDING = (
+    "open finding: with the Methods' closed ends (radius and concentration held, flux free) "
+    "seeds 0-2 give wave sizes 0.90, 1.51, 1.51 lambda_lin (median 1.51), not within 25 %; "
+    "with sealed ends (no flux) the same seeds give 0.69, 1.01, 1.10 (median 1.01)"
+)
+
+
+@pytest.mark.parametrize(
+    "boundary",
+    ["sealed", pytest.param("closed", marks=pytest.mark.xfail(strict=True, reason=CLOSED_FINDING))],
+)
+def test_bounded_tube_wave_size_near_lambda_lin(boundary):
+    # L = 3 lambda_lin, 60 periods, saturated pattern: median over three seeds.
+    sizes = []
+    for seed in range(3):
+        sc = load_scene("fig2_closed", [f"initial.seed={seed}", f'tube.boundary="{boundary}"'])
+        sizes.append(run(sc).summary()["wave_size_over_lambda_lin"])
+    assert abs(np.median(sizes) - 1) < 0.25, sizes
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_travelling_mode_start_travels_and_grows_at_the_linear_rate(direction):
+    sc = load_scene("mode", [f"initial.direction={direction}", "run.periods=2"])
+    r = run(sc)
+    amp = np.fft.rfft(r.eps, axis=-1)[:, 1]
+    # a single eigenmode: |amplitude| grows as exp(Re s t) with no beating ...
+    rate = np.polyfit(r.t, np.log(np.abs(amp)), 1)[0]
+    assert rate == pytest.approx(SPEC.growth_rate_per_s, rel=5e-3)
+    # ... and its phase turns at -direction * omega (cos(kz - omega t) travels to +z)
+    turn = np.polyfit(r.t, np.unwrap(np.angle(amp)), 1)[0]
+    assert turn == pytest.approx(-direction * SPEC.omega_rad_per_s, rel=5e-3)

@@ -1,0 +1,91 @@
+"""The Fig 3 classes and the wave size on patterns whose answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simulate.runs.analysis import (
+    classify_features,
+    classify_pattern,
+    dominant_period,
+    pattern_features,
+    wave_size,
+)
+
+N, NT = 64, 200
+Z = np.arange(N) / N  # z / L
+T = np.linspace(0, 10, NT, endpoint=False)[:, None]  # ten periods
+
+
+def travelling(m, amp=0.05, direction=1):
+    return amp * np.cos(2 * np.pi * (m * Z - direction * T))
+
+
+def standing(m, amp=0.05):
+    return amp * np.cos(2 * np.pi * m * Z) * np.cos(2 * np.pi * T)
+
+
+@pytest.mark.parametrize(
+    "eps, expected",
+    [
+        (travelling(1), "one-wave"),
+        (travelling(1, direction=-1), "one-wave"),
+        (travelling(2), "two-waves"),
+        (travelling(2) + travelling(1, amp=0.02), "two-asymmetric"),
+        (standing(2), "two-antisymmetric"),
+        (travelling(2) + travelling(2, direction=-1), "two-antisymmetric"),
+        (travelling(3, direction=-1), "three-waves"),
+        (standing(3), "other"),
+        (travelling(4), "other"),
+        (np.zeros((NT, N)), "other"),
+    ],
+)
+def test_classes_of_known_patterns(eps, expected):
+    assert classify_pattern(eps) == expected
+
+
+def test_thresholds_move_the_borderline_cases():
+    # a wave travelling one way with a weaker one against it: d = (1 - r^2) / (1 + r^2)
+    r = 0.6
+    eps = travelling(2) + travelling(2, amp=0.05 * r, direction=-1)
+    f = pattern_features(eps)
+    assert abs(f["directionality"]) == pytest.approx((1 - r**2) / (1 + r**2), rel=1e-6)
+    assert classify_features(f, directionality=0.4) == "two-waves"
+    assert classify_features(f, directionality=0.6) == "two-antisymmetric"
+
+
+def test_wave_size_periodic_is_the_inverse_dominant_mode():
+    L = 0.01
+    assert wave_size(1 + travelling(2), L, periodic=True) == pytest.approx(L / 2)
+    assert wave_size(1 + standing(3), L, periodic=True) == pytest.approx(L / 3)
+
+
+ZC = np.linspace(0, 1, 129)  # the nodes of a closed tube, z / L
+
+
+@pytest.mark.parametrize("r", [1, 1.5, 2, 3, 5])
+def test_wave_size_closed_reads_a_travelling_wave_that_fits(r):
+    a = 1 + 0.05 * np.cos(2 * np.pi * (r * ZC - T))
+    assert wave_size(a, 1.0, periodic=False) == pytest.approx(1 / r, rel=0.01)
+
+
+@pytest.mark.parametrize("shape, expected", [(np.sin, 0.90), (np.cos, 1.62)])
+def test_wave_size_closed_cannot_see_a_wave_longer_than_the_tube(shape, expected):
+    # the half-sine (half-cosine) of the tube: a wavelength of 2 L, read as ~L
+    a = 1 + 0.05 * shape(np.pi * ZC) * np.cos(2 * np.pi * T)
+    assert wave_size(a, 1.0, periodic=False) == pytest.approx(expected, abs=0.03)  # the padded grid
+
+
+@pytest.mark.parametrize("period", [98.84, 93.0, 131.3])
+def test_period_is_refined_between_bins(period):
+    # ten-ish periods saved at T/10, as the summary sees them: the raw bins are
+    # ~1.2 % apart, the refined peak is within 0.1 %
+    dt = 9.884
+    t = np.arange(101)[:, None] * dt
+    eps = 0.05 * np.cos(2 * np.pi * (Z - t / period))
+    assert dominant_period(eps, dt) == pytest.approx(period, rel=1e-3)
+
+
+def test_period_of_a_still_field_is_none():
+    assert dominant_period(np.ones((20, N)), 1.0) is None
