@@ -66,8 +66,6 @@ __all__ = [
     "linear_travelling_mode",
     "start_from_simulation",
     "transfer",
-    "configure",
-    "main",
 ]
 
 
@@ -309,20 +307,3 @@ def start_from_simulation(
     c = -dphi * L / (2 * math.pi * (ts[2] - ts[1]))
     coeffs = disc.basis.T @ Y2.T
     return Wave(disc, coeffs.T, float(c))
-
-
-# ----------------------------------------------------------------------
-# The command line lives in travelling_cli (cli.py looks for it here)
-# ----------------------------------------------------------------------
-def configure(parser) -> None:
-    """Arguments of ``simulate travelling-wave`` (:mod:`simulate.commands.travelling`)."""
-    from simulate.commands.travelling import configure as _configure
-
-    _configure(parser)
-
-
-def main(args) -> int:
-    """Run ``simulate travelling-wave`` (:mod:`simulate.commands.travelling`)."""
-    from simulate.commands.travelling import main as _main
-
-    return _main(args)
