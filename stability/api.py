@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import EFFECTS, PAPER_EFFECTS, Model
+from .laws import LawError
+from .model import COUPLINGS, EFFECTS, Model, model_from_table
 from .parameters import ParameterError, Parameters
 from .spectrum import Spectrum
 
@@ -75,8 +76,8 @@ class Analysis(Spectrum):
         return asdict(self)
 
 
-def _read_scene(scene: str | Path | Mapping) -> tuple[dict, str | None, frozenset[str], str]:
-    """``(parameters, coupling, effects, where)`` of a scene file or scene data."""
+def _read_scene(scene: str | Path | Mapping) -> tuple[dict, Mapping, frozenset[str], str]:
+    """``(parameters, [model] table, effects, where)`` of a scene file or scene data."""
     if isinstance(scene, Mapping):
         data, where = scene, "scene"
     elif isinstance(scene, str | Path):
@@ -98,7 +99,7 @@ def _read_scene(scene: str | Path | Mapping) -> tuple[dict, str | None, frozense
         return value
 
     params = dict(table("parameters"))
-    coupling = table("model").get("coupling")
+    model = table("model")
     effects = table("effects")
     for name, on in effects.items():
         if name not in EFFECTS:
@@ -108,7 +109,7 @@ def _read_scene(scene: str | Path | Mapping) -> tuple[dict, str | None, frozense
         if not isinstance(on, bool):
             raise ValueError(f"scene {where!r}: [effects] {name} must be true or false, got {on!r}")
     chosen = frozenset(e for e in EFFECTS if effects.get(e, True))
-    return params, coupling, chosen, where
+    return params, model, chosen, where
 
 
 def resolve(
@@ -133,17 +134,25 @@ def resolve(
         scene; the message names it.
     """
     base: dict = {}
-    effects = PAPER_EFFECTS
-    scene_coupling = None
-    if scene is not None:
-        base, scene_coupling, effects, where = _read_scene(scene)
-        try:
-            Parameters.from_mapping(base)
-        except ParameterError as exc:
-            raise ParameterError(f"scene {where!r}: [parameters] {exc}") from None
+    if scene is None:
+        parameters = Parameters.from_mapping(params)
+        return parameters, Model(coupling=coupling or "local")
+    base, table, effects, where = _read_scene(scene)
+    try:
+        Parameters.from_mapping(base)
+    except ParameterError as exc:
+        raise ParameterError(f"scene {where!r}: [parameters] {exc}") from None
     parameters = Parameters.from_mapping(base | params)
-    chosen = coupling if coupling is not None else scene_coupling or "local"
-    return parameters, Model(coupling=chosen, effects=effects)
+    chosen = coupling if coupling is not None else table.get("coupling") or "local"
+    if chosen not in COUPLINGS:
+        known = ", ".join(COUPLINGS)
+        raise ValueError(
+            f"scene {where!r}: [model] coupling must be one of {known}, got {chosen!r}"
+        )
+    try:
+        return parameters, model_from_table(table, chosen, effects, parameters.as_dict())
+    except LawError as exc:
+        raise ValueError(f"scene {where!r}: {exc}") from None
 
 
 def analyse(

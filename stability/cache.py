@@ -26,7 +26,7 @@ __all__ = ["cached_expressions", "cache_dir", "SHIPPED", "build_shipped"]
 #: Shipped pre-derived expressions (package data).
 SHIPPED = Path(__file__).parent / "derived"
 
-_SOURCES = ("model.py", "linear.py", "closed_forms.py", "spectrum.py", "cache.py")
+_SOURCES = ("model.py", "laws.py", "linear.py", "closed_forms.py", "spectrum.py", "cache.py")
 
 
 def cache_dir() -> Path:

@@ -55,8 +55,24 @@ class UsageError(ValueError):
 # ----------------------------------------------------------------------
 # Input
 # ----------------------------------------------------------------------
-def _parameters(items: list[str]) -> Parameters:
-    return Parameters.from_mapping(parse_assignments(items))
+def _inputs(args: argparse.Namespace):
+    """``(parameters, model)`` from ``--scene``, ``--param`` and ``--coupling``."""
+    given = parse_assignments(args.param)
+    if args.scene is None:
+        from .model import Model
+
+        return Parameters.from_mapping(given), Model(coupling=args.coupling or "local")
+    from .api import resolve
+
+    path = args.scene
+    if not path.endswith(".toml") and "/" not in path:
+        raise UsageError(f"--scene {path!r}: give a scene file's path (ending in .toml)")
+    try:
+        return resolve(args.coupling, path, **given)
+    except ParameterError:
+        raise
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def parse_wavenumbers(items: list[str]) -> list[float]:
@@ -80,14 +96,17 @@ def parse_wavenumbers(items: list[str]) -> list[float]:
 # ----------------------------------------------------------------------
 # Shared output
 # ----------------------------------------------------------------------
-def _model(coupling: str):
+def _other(model):
+    """``model`` with the other coupling, or ``None`` if its laws do not allow it
+    (a variant's activation law is written in ``c`` or ``g``, one coupling's variable)."""
+    from .laws import LawError
     from .model import Model
 
-    return Model(coupling=coupling)
-
-
-def _other(coupling: str) -> str:
-    return "integrated" if coupling == "local" else "local"
+    other = "integrated" if model.coupling == "local" else "local"
+    try:
+        return Model(coupling=other, effects=model.effects, laws=model.laws)
+    except LawError:
+        return None
 
 
 def _payload(params: Parameters, spectrum) -> dict[str, Any]:
@@ -100,10 +119,10 @@ def _payload(params: Parameters, spectrum) -> dict[str, Any]:
     return Analysis.from_spectrum(params, spectrum).to_dict()
 
 
-def _analyse(params: Parameters, coupling: str):
+def _analyse(params: Parameters, model):
     from .spectrum import analyse
 
-    return analyse(params, _model(coupling))
+    return analyse(params, model)
 
 
 def _emit(args: argparse.Namespace, payload: dict[str, Any], lines: list[str]) -> None:
@@ -118,13 +137,19 @@ def _emit(args: argparse.Namespace, payload: dict[str, Any], lines: list[str]) -
 # Subcommands
 # ----------------------------------------------------------------------
 def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
-    sp_ = _analyse(params, args.coupling)
-    other = _analyse(params, _other(args.coupling))
+    model = args.model
+    sp_ = _analyse(params, model)
+    other_model = _other(model)
+    other = None if other_model is None else _analyse(params, other_model)
     payload = _payload(params, sp_)
-    payload["other_coupling"] = _payload(params, other)
+    if other is not None:
+        payload["other_coupling"] = _payload(params, other)
+    if not model.laws.is_paper:
+        payload["laws"] = dict(model.laws.given)
+        payload["constants"] = dict(model.laws.constants)
     default = Parameters()
     lines = [
-        f"Active tube: linear stability of the uniform state ({args.coupling} coupling)",
+        f"Active tube: linear stability of the uniform state ({model.coupling} coupling)",
         "",
         "Parameters (SI)",
     ]
@@ -133,8 +158,11 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
         mark = "" if value == getattr(default, name) else "   (changed)"
         unit, meaning = _DESCRIPTION[name]
         lines.append(f"  {name:<10}= {value:<12.6g} {unit:<6} {meaning}{mark}")
+    if not model.laws.is_paper:
+        lines += ["", "Model variant (laws that differ from the paper's)"]
+        lines += txt.variant_lines(model, sp_)
     lines += ["", "Criteria (paper's closed form, and exact from the dispersion relation)"]
-    lines += txt.criteria_lines(sp_, params, args.coupling)
+    lines += txt.criteria_lines(sp_, params, model)
     lines += ["", "Most unstable wavelength lambda_lin"] + txt.lambda_lines(sp_)
     lines += ["", "Fastest oscillatory mode"]
     if sp_.oscillatory:
@@ -147,12 +175,18 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
     else:
         lines.append(f"  none: {sp_.reason}")
     lines += ["", "Stationary band (a positive real eigenvalue)", txt.band_lines(sp_, params)]
+    if other is None:
+        var = "c" if model.coupling == "local" else "g"
+        lines += ["", "The other coupling: not derived; the variant's activation law is written"]
+        lines += [f"  in {var}, the variable of the {model.coupling} coupling"]
+        _emit(args, payload, lines)
+        return 0
     name = "C = pi a^2 c, as printed" if other.coupling == "integrated" else "the local c"
     lines += ["", f"The other coupling ({other.coupling}: stress proportional to {name}) predicts"]
     lines += textwrap.wrap(
         txt.verdict(other, params), 96, initial_indent="  ", subsequent_indent="  "
     )
-    if args.coupling == "integrated":
+    if model.coupling == "integrated":
         lines.append("  The local coupling is the one that reproduces the paper's closed forms.")
     elif not other.oscillatory:
         lines.append(
@@ -163,16 +197,16 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
 
 
 def cmd_lambda_lin(args: argparse.Namespace, params: Parameters) -> int:
-    sp_ = _analyse(params, args.coupling)
+    sp_ = _analyse(params, args.model)
     payload = _payload(params, sp_)
-    lines = [f"lambda_lin ({args.coupling} coupling)"] + txt.lambda_lines(sp_)
+    lines = [f"lambda_lin ({args.model.coupling} coupling)"] + txt.lambda_lines(sp_)
     if sp_.oscillatory:
         lines.append(
             f"  growth rate {sp_.growth_rate_per_s:.4g} 1/s, omega {sp_.omega_rad_per_s:.4g}"
             f" rad/s, period {sp_.period_s:.4g} s"
         )
     if args.symbolic:
-        exprs = identities.lambda_lin_expressions(_model(args.coupling))
+        exprs = identities.lambda_lin_expressions(args.model)
         payload["symbolic"] = _symbolic_payload(exprs)
         lines += _symbolic_lines(exprs)
     _emit(args, payload, lines)
@@ -180,13 +214,13 @@ def cmd_lambda_lin(args: argparse.Namespace, params: Parameters) -> int:
 
 
 def cmd_criteria(args: argparse.Namespace, params: Parameters) -> int:
-    sp_ = _analyse(params, args.coupling)
+    sp_ = _analyse(params, args.model)
     payload = _payload(params, sp_)
-    lines = [f"Criteria ({args.coupling} coupling)"] + txt.criteria_lines(
-        sp_, params, args.coupling
+    lines = [f"Criteria ({args.model.coupling} coupling)"] + txt.criteria_lines(
+        sp_, params, args.model
     )
     if args.symbolic:
-        exprs = identities.criteria_expressions(_model(args.coupling))
+        exprs = identities.criteria_expressions(args.model)
         payload["symbolic"] = _symbolic_payload(exprs)
         lines += _symbolic_lines(exprs)
     _emit(args, payload, lines)
@@ -199,15 +233,15 @@ def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
     ks = parse_wavenumbers(args.k) if args.k else list(np.geomspace(1e-3, 10, 13) / params.a)
     from .spectrum import eigenvalues
 
-    sp_ = _analyse(params, args.coupling)
-    s = eigenvalues(params, np.array(ks), _model(args.coupling))
+    sp_ = _analyse(params, args.model)
+    s = eigenvalues(params, np.array(ks), args.model)
     payload = _payload(params, sp_)
     payload["k_per_m"] = [float(v) for v in ks]
     payload["wavelength_m"] = [2 * math.pi / v for v in ks]
     payload["s_real"] = [[float(s[0, i].real), float(s[1, i].real)] for i in range(len(ks))]
     payload["s_imag"] = [[float(s[0, i].imag), float(s[1, i].imag)] for i in range(len(ks))]
     lines = [
-        f"Dispersion relation s_+-(k) ({args.coupling} coupling); s in 1/s",
+        f"Dispersion relation s_+-(k) ({args.model.coupling} coupling); s in 1/s",
         f"  {'k [1/m]':>11} {'lambda [mm]':>12} {'Re s+':>12} {'Im s+':>12}"
         f" {'Re s-':>12} {'Im s-':>12}",
     ]
@@ -217,13 +251,13 @@ def cmd_dispersion(args: argparse.Namespace, params: Parameters) -> int:
             f" {s[0, i].imag:>12.4e} {s[1, i].real:>12.4e} {s[1, i].imag:>12.4e}"
         )
     if args.plot:
-        payload["plot"] = str(_plot_dispersion(args.plot, params, args.coupling, args.k))
+        payload["plot"] = str(_plot_dispersion(args.plot, params, args.model, args.k))
         lines.append(f"wrote {args.plot}")
     _emit(args, payload, lines)
     return 0
 
 
-def _plot_dispersion(path: str, params: Parameters, coupling: str, given: list[str]):
+def _plot_dispersion(path: str, params: Parameters, model, given: list[str]):
     """Draw s_+-(k) at the given wavenumbers, or on a fine grid, to ``path``."""
     import matplotlib
     import numpy as np
@@ -234,8 +268,8 @@ def _plot_dispersion(path: str, params: Parameters, coupling: str, given: list[s
     from .spectrum import eigenvalues
 
     ks = np.array(parse_wavenumbers(given)) if given else DEFAULT_KA / params.a
-    s = eigenvalues(params, ks, _model(coupling)).T
-    analysis = Analysis.from_spectrum(params, _analyse(params, coupling))
+    s = eigenvalues(params, ks, model).T
+    analysis = Analysis.from_spectrum(params, _analyse(params, model))
     try:
         return save_figure(draw_dispersion(ks, s, analysis), path)
     except ValueError as exc:
@@ -250,12 +284,10 @@ def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
     from .phase_diagram import phase_diagram
 
     try:
-        diagram, paths = phase_diagram(
-            args.output, params, _model(args.coupling), quick=args.quick, n=args.n
-        )
+        diagram, paths = phase_diagram(args.output, params, args.model, quick=args.quick, n=args.n)
     except OSError as exc:
         raise UsageError(f"cannot write {args.output!r}: {exc.strerror or exc}") from None
-    payload = _payload(params, _analyse(params, args.coupling))
+    payload = _payload(params, _analyse(params, args.model))
     payload.update(
         files=[str(p) for p in paths],
         seconds=diagram.seconds,
@@ -310,9 +342,15 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument(
         "--coupling",
         choices=("local", "integrated"),
-        default="local",
+        default=None,
         help="contractile stress proportional to the local c (default, reproduces"
         " the paper's closed forms) or to the integrated C (as printed)",
+    )
+    common.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="take parameters, coupling, effects and model laws ([model.laws]) from a"
+        " scene file; --param and --coupling override it",
     )
     common.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -362,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``stability``; returns the exit status (2 for bad input)."""
     args = build_parser().parse_args(argv)
     try:
-        params = _parameters(args.param)
+        params, args.model = _inputs(args)
         import numpy as np
 
         with np.errstate(over="raise"):

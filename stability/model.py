@@ -33,16 +33,19 @@ and :math:`\partial_t g`, so each equation is a *residual* that is linear in
 them: the volume equation is an elliptic problem for :math:`w` (from the
 :math:`\eta\,\partial_t\epsilon` term), the chemical equation then gives
 :math:`\partial_t g` explicitly.  The solvers in ``simulate`` implement the
-same residuals in numpy and ``tests`` check both agree.
+same residuals (their pointwise pieces are generated from :attr:`Model.pointwise`)
+and ``tests`` check both agree.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
 import sympy as sp
+
+from .laws import EPS, PAPER_LAWS, LawError, Laws, law_variable
 
 __all__ = [
     "EFFECTS",
@@ -53,6 +56,7 @@ __all__ = [
     "z",
     "t",
     "validate_effects",
+    "model_from_table",
 ]
 
 #: Every physical term that can be switched.
@@ -90,6 +94,8 @@ _C = sp.Function("C")(z, t)
 _eps = sp.Function("epsilon")(z, t)
 _g = sp.Function("g")(z, t)
 _p_c = sp.Symbol("p_c", positive=True)
+#: The squared flow speed scaled by the cross-section, the dispersivity's variable.
+V2 = sp.Symbol("v2", nonnegative=True)
 
 
 def validate_effects(effects: Iterable[str]) -> frozenset[str]:
@@ -116,11 +122,27 @@ class Model:
 
     coupling: str = "local"
     effects: frozenset[str] = PAPER_EFFECTS
+    laws: Laws = PAPER_LAWS
 
     def __post_init__(self) -> None:
         if self.coupling not in COUPLINGS:
             raise ValueError(f"unknown coupling {self.coupling!r}; known: {', '.join(COUPLINGS)}")
         object.__setattr__(self, "effects", validate_effects(self.effects))
+        self.laws.validate(self.coupling)
+        self.law_expressions  # noqa: B018  (refuses a law for a switched-off effect now)
+
+    @cached_property
+    def law_expressions(self) -> dict[str, sp.Expr]:
+        """Each constitutive law (:mod:`stability.laws`) as a sympy expression of its variable."""
+        return {
+            law: self.laws.expression(law, self.coupling, self.effects)
+            for law in ("elastic", "activation", "softening", "release")
+        }
+
+    def law(self, name: str, argument: sp.Expr) -> sp.Expr:
+        """Law ``name`` with its variable replaced by ``argument``."""
+        var = law_variable(name, self.coupling)
+        return self.law_expressions[name].xreplace({var: argument})
 
     def has(self, effect: str) -> bool:
         return effect in self.effects
@@ -139,20 +161,16 @@ class Model:
         a_s, mu, D = S["a"], S["mu"], S["D"]
         C_s = sp.pi * a_s**2 * _p_c / S["d_c"]  # uniform state
         eps = (_a - a_s) / a_s
-        sigma_e = S["E"] * eps + S["eta"] * sp.diff(eps, t)
-        if self.has("nonlinear_elasticity"):
-            sigma_e += S["kappa"] * eps**3
+        sigma_e = self.law("elastic", eps) + S["eta"] * sp.diff(eps, t)
         if self.coupling == "integrated":
             activation = _C / C_s
         else:
             activation = (_C / (sp.pi * _a**2)) / (C_s / (sp.pi * a_s**2))
-        sigma_c = S["sigma0"] * activation
-        if self.has("strain_softening"):
-            sigma_c *= 1 - eps / S["eps_sigma"]
+        sigma_c = S["sigma0"] * self.law("activation", activation) * self.law("softening", eps)
         u = -(_a**2) / (8 * mu) * sp.diff(sigma_c + sigma_e, z)
         volume = sp.diff(_a**2, t) + sp.diff(_a**2 * u, z)
 
-        release = _p_c * (1 + eps / S["eps_c"]) if self.has("stretch_release") else _p_c
+        release = _p_c * self.law("release", eps)
         reaction = 2 * sp.pi * _a * (release - S["d_c"] * _C / (sp.pi * _a**2))
         flux = sp.Integer(0)
         if self.has("advection"):
@@ -187,6 +205,45 @@ class Model:
         # p_c cancels between the reaction and C*; sympy leaves it as p_c/p_c.
         chemical = chemical.subs(_p_c, 1)
         return volume, chemical
+
+    # ------------------------------------------------------------------
+    # The solvers' pointwise pieces, from the same laws.
+    # ------------------------------------------------------------------
+    @cached_property
+    def pointwise(self) -> dict[str, sp.Expr | None]:
+        r"""The pointwise pieces the solvers assemble, in ``eps``, ``g`` and ``v2``.
+
+        ``simulate.engine.terms`` generates its functions from these (see its
+        docstring for how they make the conservation form):
+
+        * ``stress`` :math:`P(\epsilon,g)`, the stress without its viscous part;
+        * ``mobility`` :math:`m(\epsilon)=a^{*2}(1+\epsilon)^4/8\mu`;
+        * ``viscous`` :math:`c(\epsilon)=2(1+\epsilon)/\eta`;
+        * ``reaction`` :math:`R(\epsilon,g)=\frac{2d_c}{a^*}[(1+\epsilon)\,
+          \mathrm{release}(\epsilon)-g/(1+\epsilon)]`;
+        * ``dispersivity`` :math:`\mathcal D(v_2)` with :math:`v_2=q^2/(1+\epsilon)^2`,
+          or ``None`` when diffusion and Taylor dispersion are both off.
+
+        ``g`` is :math:`\mathcal C/\mathcal C^*`; the activation's argument is
+        :math:`c/c^*=g/(1+\epsilon)^2` (local coupling) or :math:`g`.
+        """
+        S = SYMBOLS
+        one = 1 + EPS
+        g = law_variable("activation", "integrated")
+        argument = g / one**2 if self.coupling == "local" else g
+        active = S["sigma0"] * self.law("activation", argument) * self.law("softening", EPS)
+        dispersivity = sp.Integer(0)
+        if self.has("diffusion"):
+            dispersivity += S["D"]
+        if self.has("taylor_dispersion"):
+            dispersivity += S["a"] ** 2 * V2 / (48 * S["D"])
+        return {
+            "stress": self.law("elastic", EPS) + active,
+            "mobility": S["a"] ** 2 * one**4 / (8 * S["mu"]),
+            "viscous": 2 * one / S["eta"],
+            "reaction": 2 * S["d_c"] / S["a"] * (one * self.law("release", EPS) - g / one),
+            "dispersivity": dispersivity if dispersivity != 0 else None,
+        }
 
     # ------------------------------------------------------------------
     # Jet form: derivatives replaced by plain symbols, for lambdify.
@@ -244,3 +301,34 @@ class Model:
             return tuple(f(*values) for f in fns)
 
         return evaluate
+
+
+def model_from_table(
+    table: Mapping, coupling: str, effects: Iterable[str], values: Mapping[str, float]
+) -> Model:
+    """The :class:`Model` of a scene's ``[model]`` table: its ``laws`` and ``constants``.
+
+    ``values`` are the scene's parameter values, at which the laws are checked
+    (:meth:`stability.laws.Laws.check_at`).
+
+    Raises
+    ------
+    LawError
+        One line starting with the key at fault (``model.laws.activation: ...``).
+    """
+    tables = {}
+    for key in ("laws", "constants"):
+        value = table.get(key, {})
+        if not isinstance(value, Mapping):
+            raise LawError(f"model.{key}: must be a table ([model.{key}]), got {value!r}")
+        tables[key] = dict(value)
+    for law, text in tables["laws"].items():
+        if not isinstance(text, str):
+            raise LawError(f"model.laws.{law}: must be a string, got {text!r}")
+    try:
+        laws = Laws.from_tables(tables["laws"], tables["constants"], coupling)
+        model = Model(coupling=coupling, effects=frozenset(effects), laws=laws)
+        laws.check_at(values, coupling, model.effects)
+    except LawError as exc:
+        raise LawError(f"model.{exc}") from None
+    return model

@@ -64,12 +64,15 @@ def derived_expressions(model: Model) -> dict[str, sp.Expr | None]:
 
 
 def cache_key(model: Model) -> str:
-    """File-name key of ``model`` in the derivation cache."""
-    return (
+    """File-name key of ``model`` in the derivation cache (its laws too, if not the paper's)."""
+    key = (
         model.coupling
         + "-"
         + hashlib.sha256(" ".join(sorted(model.effects)).encode()).hexdigest()[:8]
     )
+    if not model.laws.is_paper:
+        key += "-laws-" + hashlib.sha256(repr(model.laws).encode()).hexdigest()[:12]
+    return key
 
 
 @cache

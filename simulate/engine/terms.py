@@ -27,21 +27,32 @@ reaction is :math:`R=r[(1+\epsilon)(1+\epsilon/\epsilon_c)-g/(1+\epsilon)]`,
 :math:`r=2d_c/a^*`.  These are the residuals of :class:`stability.model.Model`
 rewritten; ``tests/simulate/engine/test_terms.py`` checks they agree.
 
-Each effect of a scene is one term below; :func:`assemble` keeps only the
-enabled ones, so a switched-off effect costs nothing.
+Nothing here is written by hand: :func:`assemble` generates each function from
+the sympy expression :attr:`stability.model.Model.pointwise` (built from the
+model's constitutive laws, :mod:`stability.laws`, the paper's or a scene's
+variant) by :func:`sympy.lambdify` with common subexpressions eliminated.  A
+switched-off effect is absent from those expressions, so it costs nothing.
+The generated code is plain arithmetic and ``exp log sqrt tanh``, which call
+numpy or ``jax.numpy`` by the type of their argument: the same functions serve
+the compiled engine (traced JAX values) and the travelling-wave code (numpy,
+real or complex).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
+import sympy as sp
 
-from stability.model import EFFECTS, validate_effects
+from simulate.engine.jaxconfig import jax, jnp
+from stability.laws import EPS, PAPER_LAWS, G, Laws
+from stability.model import EFFECTS, SYMBOLS, V2, Model
 from stability.parameters import Parameters
 
-__all__ = ["Terms", "assemble"]
+__all__ = ["Terms", "assemble", "generated"]
 
 Array = np.ndarray
 
@@ -77,93 +88,93 @@ class Terms:
     reaction: Callable[[Array, Array], Array]
     advects: bool
     dispersivity: Callable[[Array], Array] | None
+    laws: Laws = PAPER_LAWS
 
 
-def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Terms:
-    """Build the :class:`Terms` of a scene from the enabled ``effects`` only.
+def _by_type(numpy_fn, jax_fn):
+    """A function that calls ``jax_fn`` on JAX values (traced or not) and ``numpy_fn`` otherwise."""
+
+    def fn(x):
+        return jax_fn(x) if isinstance(x, jax.Array) else numpy_fn(x)
+
+    return fn
+
+
+_NAMESPACE = {
+    name: _by_type(getattr(np, name), getattr(jnp, name)) for name in ("exp", "log", "sqrt", "tanh")
+}
+# Each piece's variables, in the order of its generated function's arguments.
+_VARIABLES = {
+    "stress": (EPS, G),
+    "mobility": (EPS,),
+    "viscous": (EPS,),
+    "reaction": (EPS, G),
+    "dispersivity": (V2,),
+}
+_NAMES = {sym: name for name, sym in SYMBOLS.items()}
+
+
+@cache
+def generated(model: Model) -> dict[str, tuple[Callable, tuple[str, ...]] | None]:
+    """The generated functions of ``model``'s pieces, with the parameters each takes.
+
+    Each entry is ``(f, names)``: ``f(*variables, *parameter_values)`` with the
+    variables of the piece (``eps``, ``g`` or ``v2``) and the parameters
+    ``names`` in that order; ``None`` for an absent piece.  Cached per model:
+    generating the code takes milliseconds, the model's sympy a little more.
+    """
+    out: dict[str, tuple[Callable, tuple[str, ...]] | None] = {}
+    for piece, expr in model.pointwise.items():
+        if expr is None:
+            out[piece] = None
+            continue
+        variables = _VARIABLES[piece]
+        extra = expr.free_symbols - set(variables) - set(_NAMES)
+        if extra:  # pragma: no cover - a guard on stability.model
+            raise RuntimeError(f"piece {piece} has unknown symbols {sorted(map(str, extra))}")
+        used = tuple(sorted((s for s in expr.free_symbols if s in _NAMES), key=str))
+        if not set(variables) & expr.free_symbols:
+            # A constant piece must still return an array like its argument.
+            expr = expr + 0 * variables[0]
+        f = sp.lambdify([*variables, *used], expr, modules=[_NAMESPACE], cse=True)
+        out[piece] = (f, tuple(_NAMES[s] for s in used))
+    return out
+
+
+def _bind(entry, params):
+    f, names = entry
+    values = [getattr(params, n) for n in names]
+    return lambda *variables: f(*variables, *values)
+
+
+def assemble(
+    params: Parameters,
+    effects=EFFECTS,
+    coupling: str = "local",
+    *,
+    laws: Laws = PAPER_LAWS,
+) -> Terms:
+    """Build the :class:`Terms` of a scene from its model (effects, coupling, laws).
 
     ``params`` is a :class:`~stability.parameters.Parameters` or anything with
     its attributes: the compiled engine passes traced JAX scalars
-    (:class:`simulate.engine.problem.Values`), the travelling-wave code plain
-    floats; the terms are plain arithmetic, so both get the same functions.
+    (:class:`simulate.engine.vector_field.Values`), the travelling-wave code
+    plain floats.  Only ``effects``, ``coupling`` and ``laws`` decide the code
+    (never a parameter's value, which the engine traces: a new value must run
+    the same compiled program).
     """
-    effects = validate_effects(effects)
-    p = params
-    r = 2 * p.d_c / p.a
-
-    # Contractile stress: sigma0 * activation * (1 - eps/eps_sigma).
-    if coupling == "local":
-
-        def activation(eps, g):
-            return g / (1 + eps) ** 2
-    elif coupling == "integrated":
-
-        def activation(eps, g):
-            return g
-    else:
-        raise ValueError(f"unknown coupling {coupling!r}")
-
-    pieces: list[Callable[[Array, Array], Array]] = [lambda eps, g: p.E * eps]
-    # Only the effect switches decide which terms exist (never a parameter's value,
-    # which the engine traces: a new value must run the same compiled program).
-    if "nonlinear_elasticity" in effects:
-        pieces.append(lambda eps, g: p.kappa * (eps * eps * eps))  # not eps**3: pow is slow
-    if "strain_softening" in effects:
-        pieces.append(lambda eps, g: p.sigma0 * activation(eps, g) * (1 - eps / p.eps_sigma))
-    else:
-        pieces.append(lambda eps, g: p.sigma0 * activation(eps, g))
-
-    def stress(eps, g):
-        total = pieces[0](eps, g)
-        for piece in pieces[1:]:
-            total = total + piece(eps, g)
-        return total
-
-    m0 = p.a**2 / (8 * p.mu)
-
-    def mobility(eps):
-        s = (1 + eps) ** 2  # squared twice: ** 4 would call the slow general pow
-        s *= s
-        return m0 * s
-
-    def viscous(eps):
-        return (2 / p.eta) * (1 + eps)
-
-    if "stretch_release" in effects:
-
-        def reaction(eps, g):
-            return r * ((1 + eps) * (1 + eps / p.eps_c) - g / (1 + eps))
-    else:
-
-        def reaction(eps, g):
-            return r * ((1 + eps) - g / (1 + eps))
-
-    diffusion = "diffusion" in effects
-    taylor = "taylor_dispersion" in effects
-    dispersivity: Callable[[Array], Array] | None
-    if diffusion and taylor:
-
-        def dispersivity(v2):
-            return p.D + p.a**2 * v2 / (48 * p.D)
-    elif taylor:
-
-        def dispersivity(v2):
-            return p.a**2 * v2 / (48 * p.D)
-    elif diffusion:
-
-        def dispersivity(v2):
-            return 0.0 * v2 + p.D  # an array like v2, numpy or JAX
-    else:
-        dispersivity = None
-
+    model = Model(coupling=coupling, effects=frozenset(effects), laws=laws)
+    gen = generated(model)
+    dispersivity = gen["dispersivity"]
     return Terms(
-        params=p,
-        effects=effects,
+        params=params,
+        effects=model.effects,
         coupling=coupling,
-        stress=stress,
-        mobility=mobility,
-        viscous=viscous,
-        reaction=reaction,
-        advects="advection" in effects,
-        dispersivity=dispersivity,
+        stress=_bind(gen["stress"], params),
+        mobility=_bind(gen["mobility"], params),
+        viscous=_bind(gen["viscous"], params),
+        reaction=_bind(gen["reaction"], params),
+        advects="advection" in model.effects,
+        dispersivity=None if dispersivity is None else _bind(dispersivity, params),
+        laws=laws,
     )

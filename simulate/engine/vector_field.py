@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.engine.terms import assemble
+from stability.laws import PAPER_LAWS, Laws
 from stability.parameters import PARAMETER_NAMES, Parameters
 
 __all__ = ["Values", "Problem", "tendencies", "stress_and_flux", "node_flux"]
@@ -49,7 +50,8 @@ class Problem:
     """What the right-hand side of one tube needs: a JAX pytree.
 
     Static (they select the compiled program): the grid's sizes and kinds,
-    ``effects`` and ``coupling``.  Traced (new values reuse it): the
+    ``effects``, ``coupling`` and ``laws`` (the model's constitutive laws,
+    :class:`stability.laws.Laws`: a variant is a new program).  Traced (new values reuse it): the
     parameters, the length law :math:`L(t)=\\min(L_0+vt,L_f)`, the inflow
     :math:`q(0,t)=q_{net}+q_{osc}\\cos\\omega t` (volume flux per reference
     area, m/s; used by ``flow`` ends only) and the grid's ``k_cut``.
@@ -65,6 +67,7 @@ class Problem:
     omega: float = 0.0
     effects: tuple[str, ...] = ()
     coupling: str = "local"
+    laws: Laws = PAPER_LAWS
 
     def length(self, t):
         return jnp.minimum(self.L0 + self.rate * t, self.L_final)
@@ -75,13 +78,13 @@ class Problem:
         return self.q_net + self.q_osc * jnp.cos(self.omega * t)
 
     def terms(self):
-        return assemble(self.params, frozenset(self.effects), self.coupling)
+        return assemble(self.params, frozenset(self.effects), self.coupling, laws=self.laws)
 
 
 Problem = jax.tree_util.register_dataclass(
     Problem,
     data_fields=["grid", "params", "L0", "rate", "L_final", "q_net", "q_osc", "omega"],
-    meta_fields=["effects", "coupling"],
+    meta_fields=["effects", "coupling", "laws"],
 )
 
 

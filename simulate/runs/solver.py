@@ -26,6 +26,7 @@ from simulate.engine.integrate import Integration, integrate
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.engine.vector_field import Problem, stress_and_flux, tendencies, values
 from simulate.engine.terms import Terms, assemble
+from stability.laws import PAPER_LAWS, Laws
 
 __all__ = ["SOLVERS", "Solver", "build_solver", "solver_for", "k_cut"]
 
@@ -152,6 +153,8 @@ def solver_for(
     params: Parameters,
     effects=EFFECTS,
     coupling: str = "local",
+    *,
+    laws: Laws = PAPER_LAWS,
     **problem,
 ) -> Solver:
     """A :class:`Solver` for ``grid`` and a model, without a scene; ``problem``
@@ -159,13 +162,14 @@ def solver_for(
     effects = validate_effects(effects)
     defaults = dict(L0=1.0, rate=0.0, L_final=math.inf, q_net=0.0, q_osc=0.0, omega=0.0)
     return Solver(
-        assemble(params, effects, coupling),
+        assemble(params, effects, coupling, laws=laws),
         grid,
         Problem(
             grid=grid,
             params=values(params),
             effects=tuple(sorted(effects)),
             coupling=coupling,
+            laws=laws,
             **(defaults | problem),
         ),
     )
@@ -185,6 +189,7 @@ def build_solver(
         scene.parameters,
         scene.effects,
         scene.coupling,
+        laws=scene.laws,
         L0=tube.length_m,
         rate=growth.rate_m_per_s if growth is not None else 0.0,
         L_final=growth.final_length_m if growth is not None else math.inf,

@@ -12,7 +12,10 @@ once per load.  The dataclasses hold SI values only.
 section         keys (default)
 ==============  ==============================================================
 [parameters]    the names of :class:`stability.parameters.Parameters` (paper values)
-[model]         ``coupling`` ("local")
+[model]         ``coupling`` ("local"); tables ``[model.laws]`` (laws that replace
+                the paper's: ``elastic``, ``activation``, ``softening``, ``release``,
+                see :mod:`stability.laws`) and ``[model.constants]`` (their own
+                constants, numbers)
 [effects]       one bool per name in :data:`stability.model.EFFECTS` (all true)
 [tube]          ``length`` in λ_lin (2.0) or ``length_m``; ``boundary`` ("periodic")
 [flow]          ``J_net``, ``J_osc`` in m³/s (0.0); ``omega`` ("linear" or rad/s);
@@ -49,6 +52,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from stability.laws import PAPER_LAWS, Laws
 from stability.model import EFFECTS, Model
 from stability.parameters import Parameters
 
@@ -82,7 +86,7 @@ NOISE_BASES: tuple[str, ...] = ("modes", "white")
 #: The keys each section accepts.
 SECTIONS: dict[str, tuple[str, ...]] = {
     "parameters": (),  # checked by Parameters
-    "model": ("coupling",),
+    "model": ("coupling", "laws", "constants"),
     "effects": EFFECTS,
     "tube": ("length", "length_m", "boundary"),
     "flow": ("J_net", "J_osc", "omega"),
@@ -225,6 +229,7 @@ class Scene:
     period_s: float | None
     omega_rad_per_s: float | None
     band_edge_k_per_m: float | None
+    laws: Laws = PAPER_LAWS
 
     @property
     def resolution_warning(self) -> str | None:
@@ -246,7 +251,7 @@ class Scene:
     @property
     def model(self) -> Model:
         """The :class:`stability.model.Model` of this scene."""
-        return Model(coupling=self.coupling, effects=self.effects)
+        return Model(coupling=self.coupling, effects=self.effects, laws=self.laws)
 
     def to_dict(self) -> dict:
         """The scene as plain TOML-like data in SI keys, every default filled in.
@@ -272,7 +277,7 @@ class Scene:
         }
         out: dict = {
             "parameters": self.parameters.as_dict(),
-            "model": {"coupling": self.coupling},
+            "model": {"coupling": self.coupling} | _laws_tables(self.laws),
             "effects": {e: e in self.effects for e in EFFECTS},
             "tube": {"length_m": self.tube.length_m, "boundary": self.tube.boundary},
         }
@@ -286,6 +291,13 @@ class Scene:
         out["run"] = {"t_end_s": self.run.t_end_s, "save_every_s": self.run.save_every_s}
         out["numerics"] = numerics
         return out
+
+
+def _laws_tables(laws: Laws) -> dict:
+    """``laws`` as the ``[model]`` keys that give it (none for the paper's laws)."""
+    if laws.is_paper:
+        return {}
+    return {"laws": dict(laws.given), "constants": dict(laws.constants)}
 
 
 # ----------------------------------------------------------------------

@@ -33,7 +33,8 @@ from simulate.scenes.reading import (
     Tube,
     _one_line,
 )
-from stability.model import COUPLINGS, EFFECTS, Model
+from stability.laws import LawError
+from stability.model import COUPLINGS, EFFECTS, Model, model_from_table
 from stability.parameters import ParameterError, Parameters
 from stability.spectrum import Spectrum, analyse
 
@@ -45,13 +46,21 @@ def _apply_overrides(data: dict, overrides: Sequence[str], where: str) -> dict:
     for item in overrides:
         path, sep, text = item.partition("=")
         section, dot, key = path.strip().partition(".")
+        sub, _, law = key.partition(".")
+        if section == "model" and sub in ("laws", "constants") and law:
+            # model.laws.NAME / model.constants.NAME: one level deeper.
+            section, key = f"model.{sub}", law
         if not (sep and dot and section and key) or "." in key:
             raise SceneError(f"{where}: malformed override {item!r}; expected section.key=VALUE")
         try:
             value = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text.strip()
-        table = data.setdefault(section, {})
+        if section.startswith("model."):
+            table = data.setdefault("model", {})
+            table = table.setdefault(section.split(".")[1], {}) if isinstance(table, dict) else None
+        else:
+            table = data.setdefault(section, {})
         if not isinstance(table, dict):
             raise SceneError(f"{where}: [{section}] must be a table, got {_fmt(table)}")
         mine = replaced.setdefault(section, {})
@@ -181,6 +190,14 @@ def _spectrum(params: Parameters, model: Model) -> tuple[Spectrum | None, str]:
         return None, f"the linear spectrum cannot be computed: {_one_line(exc)}"
 
 
+def _model(m: _Table, params: Parameters, coupling: str, effects: frozenset[str]) -> Model:
+    """The scene's :class:`Model`: its coupling, effects and ``[model.laws]``."""
+    try:
+        return model_from_table(m.table, coupling, effects, params.as_dict())
+    except LawError as exc:
+        raise SceneError(f"{m.where}: {exc}") from None
+
+
 def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scene:
     data = _apply_overrides(data, overrides, where)
     for name, table in data.items():
@@ -197,11 +214,12 @@ def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scen
         params = Parameters.from_mapping(s["parameters"])
     except ParameterError as exc:
         raise SceneError(f"{where}: [parameters] {_one_line(exc)}") from None
-    t = _Table(where, "model", s["model"])
-    coupling = t.choice("coupling", "local", COUPLINGS)
+    m = _Table(where, "model", s["model"])
+    coupling = m.choice("coupling", "local", COUPLINGS)
     t = _Table(where, "effects", s["effects"])
     effects = frozenset(e for e in EFFECTS if t.boolean(e, True))
-    units = _Units(*_spectrum(params, Model(coupling=coupling, effects=effects)))
+    model = _model(m, params, coupling, effects)
+    units = _Units(*_spectrum(params, model))
 
     tube, flow = _tube_and_flow(where, s, units, has_flow="flow" in data)
     growth = (
@@ -216,6 +234,7 @@ def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scen
         parameters=params,
         coupling=coupling,
         effects=effects,
+        laws=model.laws,
         tube=tube,
         flow=flow,
         growth=growth,

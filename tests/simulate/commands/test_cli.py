@@ -39,6 +39,23 @@ def test_bad_scene_is_one_line_and_exit_2(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+def test_a_variant_run_records_its_laws_and_a_bad_law_is_exit_2(tmp_path):
+    out = tmp_path / "hill.npz"
+    r = simulate("run", "hill", "--set", "run.periods=2", "--quiet", "-o", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    model = json.loads(str(np.load(out)["meta"]))["scene"]["model"]
+    assert model["laws"] == {"activation": "c**n / (K**n + c**n) * (1 + K**n)"}
+    assert model["constants"] == {"K": 0.8, "n": 2.0}
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[model.laws]\nactivation = "__import__(1)"\n')
+    r = simulate("run", str(bad), cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == (
+        f"simulate: error: {bad}: model.laws.activation: call of '__import__' is not allowed"
+        " (allowed: exp, log, sqrt, tanh)"
+    )
+
+
 def test_failed_run_says_why_writes_partial_result_and_exits_1(tmp_path):
     # Fixed steps far beyond the explicit stability limit: the state blows up.
     out = tmp_path / "blow.npz"

@@ -19,6 +19,7 @@ from simulate.engine.jaxconfig import jax
 from simulate.engine.terms import assemble
 from simulate.engine.vector_field import tendencies
 from simulate.runs.solver import solver_for
+from stability.laws import Laws
 from stability.model import EFFECTS, Model
 from stability.parameters import Parameters
 
@@ -85,6 +86,32 @@ def test_spectral_rhs_satisfies_sympy_model(coupling, effects):
     # the smallest term (Taylor dispersion) is ~1e-3 of the chemical tendency,
     # so any wrong or missing term shows far above this bound.
     assert rv < 2e-6 and rc < 2e-6
+
+
+VARIANT_LAWS = [
+    ("local", {"activation": "c**n / (K**n + c**n) * (1 + K**n)"}, {"n": 2.0, "K": 0.8}),
+    ("integrated", {"activation": "tanh(g)/tanh(1)"}, {}),
+    ("local", {"softening": "exp(-eps/eps_sigma)", "release": "sqrt(1 + 2*eps/eps_c)"}, {}),
+    ("local", {"elastic": "E*eps + kappa*eps**3 + 50*eps**2"}, {}),
+]
+
+
+@pytest.mark.parametrize("coupling,laws,constants", VARIANT_LAWS, ids=lambda v: str(v)[:30])
+def test_spectral_rhs_of_a_variant_satisfies_its_sympy_model(coupling, laws, constants):
+    # The generated terms of a variant against the same variant's residuals,
+    # derived by sympy from its laws by another route (the paper's variables).
+    model = Model(coupling=coupling, laws=Laws.from_tables(laws, constants, coupling))
+    grid = SpectralGrid(64, rtol=1e-14)
+    rhs = solver_for(grid, PARAMS, model.effects, coupling, laws=model.laws)
+    y = smooth_state(grid)
+    dy = rhs(np.zeros(1), y, np.array([[L]]))
+    rv, rc = residuals(model, grid, y, dy)
+    # The floor of the test above (tails of the elliptic solution), measured up to
+    # 2.4e-6 here (tanh activation); a wrong term shows at the 1e-3 checked below.
+    assert rv < 1e-5 and rc < 1e-5
+    # and the variant's tendency is not the paper's (so the check has teeth)
+    paper = solver_for(grid, PARAMS, model.effects, coupling)(np.zeros(1), y, np.array([[L]]))
+    assert np.abs(paper - dy).max() > 1e-3 * np.abs(dy).max()
 
 
 def test_finite_volume_rhs_converges_at_second_order():

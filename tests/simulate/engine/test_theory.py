@@ -18,6 +18,8 @@ from simulate.engine.integrate import METHODS
 from simulate.runs.runner import build_solver, run
 from simulate.runs.solver import solver_for
 from simulate.scenes.reading import load_scene
+from stability.laws import Laws
+from stability.model import Model
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
 
@@ -32,8 +34,10 @@ def prony(x: np.ndarray, dt: float) -> np.ndarray:
     return np.log(np.roots([1, -c[0], -c[1]]).astype(complex)) / dt
 
 
-def mode_run(grid, L, mode, periods=1.5, rtol=1e-10):
-    solver = solver_for(grid, P)
+def mode_run(grid, L, mode, periods=1.5, rtol=1e-10, model=None, period=None):
+    model = model or Model()
+    solver = solver_for(grid, P, model.effects, model.coupling, laws=model.laws)
+    T = period or globals()["T"]
     z = grid.nodes(np.array([L]))
     eps = 1e-6 * np.cos(2 * np.pi * mode * z / L)
     y0 = np.stack([(1 + eps) ** 2, (1 + eps) ** 2], axis=1)
@@ -63,6 +67,33 @@ def test_mode_grows_and_oscillates_as_the_dispersion_relation(kind, tol, mode, L
         assert theory.real.max() < 0  # the stable case really is stable
     err = np.abs(sim - theory) / np.abs(theory)
     assert np.all(err < tol), (sim, theory)
+
+
+# Variants (issue 12): the Hill activation changes det M only, "1.2*c" the trace
+# too (σ0 -> 1.2 σ0), a stiffer cubic elastic law changes nothing linear but runs
+# the generated terms; each at the variant's own λ_lin and period.
+VARIANTS = [
+    ({"activation": "c**n / (K**n + c**n) * (1 + K**n)"}, {"n": 2.0, "K": 0.8}),
+    ({"activation": "1.2*c"}, {}),
+    ({"release": "exp(eps/eps_c)", "elastic": "E*eps + 3*kappa*eps**3"}, {}),
+]
+
+
+@pytest.mark.parametrize("kind,tol", [("spectral", 5e-3), ("fd", 2e-2)])
+@pytest.mark.parametrize("laws,constants", VARIANTS, ids=["hill", "1.2c", "release+elastic"])
+def test_a_variants_mode_grows_and_oscillates_at_its_derived_rate(kind, tol, laws, constants):
+    model = Model(laws=Laws.from_tables(laws, constants))
+    spec = analyse(P, model)
+    L = spec.lambda_lin_m
+    grid = SpectralGrid(32, rtol=1e-13) if kind == "spectral" else FDGrid(48, "periodic")
+    sim = mode_run(grid, L, 1, model=model, period=spec.period_s)
+    theory = eigenvalues(P, np.array([2 * np.pi / L]), model)[:, 0]
+    sim, theory = sim[np.argsort(sim.imag)], theory[np.argsort(theory.imag)]
+    assert np.all(np.abs(sim - theory) / np.abs(theory) < tol), (sim, theory)
+    # and the variant is not the paper's model where its laws change det M
+    if "activation" in laws:
+        paper = eigenvalues(P, np.array([2 * np.pi / L]))[:, 0]
+        assert np.abs(paper - theory).max() > 10 * tol * np.abs(theory).max()
 
 
 def test_stepper_orders():

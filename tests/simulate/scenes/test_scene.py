@@ -58,7 +58,7 @@ def test_every_shipped_scene_loads_and_says_what_it_is(name):
     assert scene.name == name
     assert Path(scene.source).name == f"{name}.toml"
     header = Path(scene.source).read_text().splitlines()[0]
-    assert header.startswith("# ") and ("Fig" in header or "Theory" in header)
+    assert header.startswith("# ") and any(w in header for w in ("Fig", "Theory", "variant"))
     assert load_scene(scene.source) == scene  # by path too
 
 
@@ -534,3 +534,47 @@ def test_a_coarse_explicit_grid_is_warned_about_in_one_line():
     assert (
         scene_from_dict({"tube": {"length": 2.0}, "numerics": {"n": 66}}).resolution_warning is None
     )
+
+
+# ----------------------------------------------------------------------
+# Model variants ([model.laws], issue 12)
+# ----------------------------------------------------------------------
+def test_a_variant_scene_records_its_laws_and_round_trips():
+    hill = load_scene("hill")
+    assert dict(hill.laws.given) == {"activation": "c**n / (K**n + c**n) * (1 + K**n)"}
+    assert hill.lambda_lin_m == pytest.approx(LAM, rel=1e-12)  # f(1) = 1 keeps the trace
+    assert hill.period_s > 1.1 * T  # f'(1) = 0.78 lowers ω
+    data = hill.to_dict()
+    assert data["model"]["constants"] == {"K": 0.8, "n": 2.0}
+    assert scene_from_dict(data, hill.source) == hill
+    assert "laws" not in load_scene("fig3").to_dict()["model"]  # the paper's: unchanged
+
+
+def test_laws_and_constants_can_be_overridden():
+    s = load_scene("hill", ["model.constants.n=3", 'model.laws.release="exp(eps/eps_c)"'])
+    assert dict(s.laws.constants)["n"] == 3
+    assert dict(s.laws.given)["release"] == "exp(eps/eps_c)"
+
+
+@pytest.mark.parametrize(
+    "toml,message",
+    [
+        ('[model.laws]\nactivation = "os.system(1)"\n', "model.laws.activation: call of"),
+        ('[model.laws]\nactivation = "c*x"\n', "model.laws.activation: unknown name 'x'"),
+        ('[model.laws]\nrelease = "1 + eps + 1"\n', "model.laws.release: must equal 1"),
+        ('[model.laws]\nsoftening = "1/eps"\n', "model.laws.softening: its value is not finite"),
+        ("[model]\nlaws = 3\n", "model.laws: must be a table"),
+        ("[model.constants]\nK = 1.0\n", "model.constants.K: not used by any law"),
+        (
+            '[effects]\nstretch_release = false\n[model.laws]\nrelease = "1 + eps"\n',
+            "model.laws.release: replaces the stretch_release term, which is switched off",
+        ),
+    ],
+)
+def test_a_bad_law_is_one_line_naming_file_and_key(tmp_path, toml, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(toml)
+    with pytest.raises(SceneError) as info:
+        load_scene(str(path))
+    assert str(path) in str(info.value) and message in str(info.value)
+    assert "\n" not in str(info.value)
