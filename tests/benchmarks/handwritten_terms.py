@@ -36,49 +36,16 @@ enabled ones, so a switched-off effect costs nothing.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
+from simulate.engine.terms import Terms
 from stability.model import EFFECTS, validate_effects
 from stability.parameters import Parameters
 
 __all__ = ["Terms", "assemble"]
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class Terms:
-    """The pointwise pieces of the model for one parameter set and effect set.
-
-    Attributes
-    ----------
-    stress
-        ``P(eps, g)``: elastic and active stress without the viscous part [Pa].
-    mobility
-        ``m(eps) = a*^2 (1 + eps)^4 / (8 mu)`` [m^2/(Pa s)], so that the volume
-        flux per reference area is ``q = Q / (π a*^2) = -m dσ/dz`` [m/s].
-    viscous
-        ``c(eps) = 2 (1 + eps) / η`` [1/(Pa s)].
-    reaction
-        ``R(eps, g)`` [1/s].
-    advects
-        Whether the chemical is advected with the flow.
-    dispersivity
-        ``D(v2)`` [m^2/s] from diffusion and Taylor dispersion as a function of
-        ``v2 = (a/a*)^2 u^2 = q^2/(1+eps)^2``, or ``None`` if both are off.
-    """
-
-    params: Parameters
-    effects: frozenset[str]
-    coupling: str
-    stress: Callable[[Array, Array], Array]
-    mobility: Callable[[Array], Array]
-    viscous: Callable[[Array], Array]
-    reaction: Callable[[Array, Array], Array]
-    advects: bool
-    dispersivity: Callable[[Array], Array] | None
 
 
 def assemble(params: Parameters, effects=EFFECTS, coupling: str = "local") -> Terms:
