@@ -80,15 +80,15 @@ class RunResult:
         }
         return out
 
-    def save(self, path: str | Path) -> Path:
-        """Write an ``.npz`` with the arrays and a ``meta`` JSON string."""
+    def meta(self) -> dict:
+        """The ``meta`` record of the run's file: its scene, seed, status, work, versions."""
         from importlib.metadata import PackageNotFoundError, version
 
         try:
             ours = version("active-tube")
         except PackageNotFoundError:  # pragma: no cover - running from a checkout
             ours = "unknown"
-        meta = {
+        return {
             "scene": self.scene.to_dict(),
             "name": self.scene.name,
             "seed": self.scene.initial.seed,
@@ -102,6 +102,9 @@ class RunResult:
                 "python": platform.python_version(),
             },
         }
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` with the arrays and the :meth:`meta` as a JSON string."""
         path = Path(path)
         np.savez_compressed(
             path,
@@ -111,6 +114,6 @@ class RunResult:
             eps=self.eps,
             c=self.c,
             Q=self.Q,
-            meta=json.dumps(meta),
+            meta=json.dumps(self.meta()),
         )
         return path

@@ -1,0 +1,38 @@
+"""The Python API of ``simulate``, re-exported by the package: ``simulate.run(...)``.
+
+* :func:`~simulate.api.scenes.load_scene`: a scene by name or file, with overrides;
+* :func:`~simulate.api.result.run`: run a scene, giving a :class:`~simulate.api.result.Result`;
+* :func:`~simulate.api.result.load_result`: read a run file (``simulate run -o``);
+* :func:`~simulate.api.batch.ensemble`: one run per seed into a directory, giving
+  :class:`~simulate.api.batch.Runs`;
+* :func:`~simulate.api.batch.sweep`: runs over a grid of scene values, giving
+  :class:`~simulate.api.batch.Runs`;
+* :func:`~simulate.api.batch.load_runs`: open an ensemble or sweep directory;
+* :func:`~simulate.api.travelling.travelling_wave`: the travelling-wave branch, giving
+  :class:`~simulate.api.travelling.TravellingWave`.
+
+Bad input raises a :class:`ValueError` (a :class:`~simulate.scenes.reading.SceneError`
+for scenes) whose one-line message names the argument, key or file.
+"""
+
+from simulate.api.batch import Runs, ensemble, load_runs, sweep
+from simulate.api.result import Result, load_result, run
+from simulate.api.scenes import load_scene
+from simulate.api.travelling import TravellingWave, travelling_wave
+from simulate.scenes.reading import Scene, SceneError, shipped_scenes
+
+__all__ = [
+    "Result",
+    "Runs",
+    "Scene",
+    "SceneError",
+    "TravellingWave",
+    "ensemble",
+    "load_result",
+    "load_runs",
+    "load_scene",
+    "run",
+    "shipped_scenes",
+    "sweep",
+    "travelling_wave",
+]

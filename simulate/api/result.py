@@ -1,0 +1,339 @@
+r"""One run in the Python API: :func:`run` a scene, :func:`load_result` a run file, :class:`Result`.
+
+::
+
+    import simulate
+
+    r = simulate.run("fig3", {"run.periods": 20})   # a Result
+    r.t, r.z, r.eps                                  # numpy arrays; eps is (len(t), len(z))
+    r.summary["pattern"], r.summary["wave_size_m"]   # what `simulate run --json` prints
+    r.plot("fig3.png")                               # the picture of `simulate plot`
+    r.save("fig3.npz")                               # the file of `simulate run -o`
+    simulate.load_result("fig3.npz").to_xarray()     # an xarray.Dataset (dims t, z)
+
+A :class:`Result` wraps the engine's :class:`~simulate.runs.result.RunResult`
+(the arrays, the scene, the work) with the summary computed once; the file
+format is :meth:`RunResult.save <simulate.runs.result.RunResult.save>`'s and
+the picture :func:`simulate.plots.run.draw_run`'s, unchanged.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from simulate.api.scenes import Overrides, as_scene
+from simulate.runs.result import RunResult
+from simulate.scenes.reading import Scene, SceneError, scene_from_dict
+
+__all__ = ["Result", "load_result", "run"]
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """The fields, work and summary of one run (SI units).
+
+    Attributes
+    ----------
+    record : simulate.runs.result.RunResult
+        The engine's record of the run, which the properties below read.
+    summary : dict
+        The observables of :meth:`RunResult.summary
+        <simulate.runs.result.RunResult.summary>` (the dict ``simulate run
+        --json`` prints, without its ``output`` key): status, seed, wave size,
+        period, flows, pattern class (periodic tubes), work.  For a file
+        that stored only the last periods of a run (an ensemble's
+        ``--store last:K``), it is the summary of the frames stored.
+    path : pathlib.Path or None
+        The file it was read from (:func:`load_result`); None for a fresh run.
+    """
+
+    record: RunResult
+    summary: dict
+    path: Path | None = None
+
+    @property
+    def t(self) -> np.ndarray:
+        """Save times [s], shape ``(n_t,)``."""
+        return self.record.t
+
+    @property
+    def z(self) -> np.ndarray:
+        """Node positions at the last save [m], shape ``(n_z,)``."""
+        return self.record.z
+
+    @property
+    def L(self) -> np.ndarray:
+        """Tube length at each save [m], shape ``(n_t,)`` (it changes only on a growing tube)."""
+        return self.record.L
+
+    @property
+    def eps(self) -> np.ndarray:
+        r"""Radius strain :math:`\epsilon=a/a^*-1`, shape ``(n_t, n_z)``."""
+        return self.record.eps
+
+    @property
+    def c(self) -> np.ndarray:
+        """Local concentration ``c/c*``, shape ``(n_t, n_z)``."""
+        return self.record.c
+
+    @property
+    def Q(self) -> np.ndarray:
+        """Volume flux at the nodes [m^3/s], shape ``(n_t, n_z)``."""
+        return self.record.Q
+
+    @property
+    def scene(self) -> Scene:
+        """The validated scene that was run."""
+        return self.record.scene
+
+    @property
+    def work(self) -> dict:
+        """Steps, rejected steps, right-hand-side evaluations, step sizes and wall time."""
+        return self.record.work
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"failed"`` or ``"interrupted"`` (then :attr:`message` says why)."""
+        return self.record.status
+
+    @property
+    def message(self) -> str:
+        """Why the run stopped early; empty for an ``ok`` run."""
+        return self.record.message
+
+    def __repr__(self) -> str:
+        where = f", path={str(self.path)!r}" if self.path else ""
+        return (
+            f"Result({self.scene.name!r}, seed={self.scene.initial.seed}, "
+            f"status={self.status!r}, t=[0..{self.t[-1]:.6g}] s in {len(self.t)} saves, "
+            f"{len(self.z)} nodes{where})"
+        )
+
+    def _saved(self):
+        """The run as :func:`simulate.plots.run.draw_run` reads a file (no file written)."""
+        from simulate.plots.run import SavedRun
+
+        r = self.record
+        return SavedRun(
+            path=self.path or Path(f"{self.scene.name}.npz"),
+            t=r.t,
+            z=r.z,
+            L=r.L,
+            eps=r.eps,
+            c=r.c,
+            Q=r.Q,
+            meta=r.meta(),
+        )
+
+    def plot(self, path: str | Path | None = None):
+        """The picture of ``simulate plot RUN.npz``: kymograph, flux at mid-tube, power spectrum.
+
+        Parameters
+        ----------
+        path
+            Also write the picture here (its suffix picks the format: ``.png``,
+            ``.pdf``, ``.svg``, ...).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (closed in pyplot when written to ``path``).
+
+        Raises
+        ------
+        ValueError
+            If the run has fewer than two finite frames, or ``path`` has an
+            unknown format or cannot be written (the message names it).
+        """
+        from simulate.plots.run import draw_run
+        from stability.figure_io import save_figure
+
+        fig = draw_run(self._saved())
+        if path is not None:
+            save_figure(fig, path)
+        return fig
+
+    def save(self, path: str | Path) -> Path:
+        """Write the run to ``path``: the ``.npz`` that ``simulate run -o`` writes.
+
+        The file is written atomically (a ``.part`` file beside it, then
+        renamed) and its folder made if missing; ``.npz`` is appended to a
+        name without it, as numpy does.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
+        Raises
+        ------
+        ValueError
+            If ``path`` is a directory or cannot be written (the message names it).
+        """
+        from simulate.commands.main import save_result
+
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        if path.is_dir():
+            raise ValueError(f"save: {str(path)!r} is a directory; give the .npz file to write")
+        try:
+            return save_result(self.record, path)
+        except OSError as exc:
+            raise ValueError(f"save: cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+    def to_xarray(self):
+        """The run as an :class:`xarray.Dataset` (dimensions ``t``, ``z``; metadata in attributes).
+
+        Variables ``eps``, ``c``, ``Q`` on ``(t, z)`` and ``L`` on ``t``, each
+        with ``units`` and ``long_name``; coordinates ``t`` [s] and ``z`` [m].
+        The attributes are netCDF-safe: ``name``, ``seed``, ``status``,
+        ``message``, ``boundary``, ``lambda_lin_m`` and ``period_s`` (where the
+        scene has them), and as JSON strings ``scene`` (its ``to_dict()``),
+        ``summary`` and ``work``.
+
+        Raises
+        ------
+        ModuleNotFoundError
+            Without xarray (``pip install 'active-tube[xarray]'``).
+        """
+        try:
+            import xarray as xr
+        except ModuleNotFoundError:
+            raise ModuleNotFoundError(
+                "to_xarray needs xarray: pip install 'active-tube[xarray]'"
+            ) from None
+        from simulate.runs.store import plain
+
+        sc = self.scene
+        field = ("t", "z")
+        attrs = {
+            "name": sc.name,
+            "seed": int(sc.initial.seed),
+            "status": self.status,
+            "message": self.message,
+            "boundary": sc.tube.boundary,
+            **({"lambda_lin_m": sc.lambda_lin_m} if sc.lambda_lin_m else {}),
+            **({"period_s": sc.period_s} if sc.period_s else {}),
+            "scene": json.dumps(plain(sc.to_dict())),
+            "summary": json.dumps(plain(self.summary)),
+            "work": json.dumps(plain(self.work)),
+        }
+        return xr.Dataset(
+            {
+                "eps": (field, self.eps, {"units": "1", "long_name": "radius strain a/a* - 1"}),
+                "c": (field, self.c, {"units": "1", "long_name": "local concentration c/c*"}),
+                "Q": (field, self.Q, {"units": "m^3/s", "long_name": "volume flux"}),
+                "L": ("t", self.L, {"units": "m", "long_name": "tube length"}),
+            },
+            coords={
+                "t": ("t", self.t, {"units": "s", "long_name": "time"}),
+                "z": ("z", self.z, {"units": "m", "long_name": "node position at the last save"}),
+            },
+            attrs=attrs,
+        )
+
+
+def _result(record: RunResult, path: Path | None = None) -> Result:
+    return Result(record, record.summary(), path)
+
+
+def run(scene_or_name: Scene | str | Path, overrides: Overrides = None, progress: bool = False):
+    """Run a scene and return its :class:`Result`.
+
+    Parameters
+    ----------
+    scene_or_name
+        A :class:`~simulate.scenes.reading.Scene`, a scene file, or the name
+        of a shipped scene (``"fig3"``).
+    overrides
+        Keys to change first, as :func:`simulate.api.scenes.load_scene` takes
+        them (``{"run.periods": 10, "initial.seed": 3}``).
+    progress
+        Show a progress bar counting linear periods.
+
+    Returns
+    -------
+    Result
+        The run.  A run that stopped early (``status`` ``"failed"`` or
+        ``"interrupted"``) is returned too, with what it had computed and a
+        :class:`RuntimeWarning`; check :attr:`Result.status`, as for
+        :func:`scipy.integrate.solve_ivp`.
+
+    Raises
+    ------
+    SceneError
+        For an unknown scene or override key, or an invalid value (one line
+        naming the file and the key).
+    ValueError
+        For an initial state that is not a tube (the radius through zero).
+    """
+    from simulate.runs.runner import RunFailed
+    from simulate.runs.runner import run as run_scene
+    from simulate.scenes.initial import InitialStateError
+
+    scene = as_scene(scene_or_name, overrides)
+    if scene.resolution_warning:
+        warnings.warn(scene.resolution_warning, stacklevel=2)
+    try:
+        record = run_scene(scene, progress=bool(progress))
+    except InitialStateError as exc:
+        raise InitialStateError(f"{Path(scene.source).name}: {exc}") from None
+    except RunFailed as exc:
+        record = exc.result
+        warnings.warn(f"{scene.name}: run {record.status}: {exc}", RuntimeWarning, stacklevel=2)
+    return _result(record)
+
+
+def load_result(path: str | Path) -> Result:
+    """Read a run file written by ``simulate run -o``, :meth:`Result.save` or an ensemble.
+
+    Parameters
+    ----------
+    path
+        The ``.npz`` file.
+
+    Returns
+    -------
+    Result
+        The run, its scene rebuilt from the file's record and its summary
+        recomputed from the arrays stored.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` is missing, a directory, or not a run file of
+        ``simulate`` (one line naming it).
+    """
+    from simulate.plots.run import read_run
+
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(
+            f"{str(path)!r} is a directory, not a run file; "
+            "open an ensemble or sweep directory with simulate.load_runs"
+        )
+    saved = read_run(path)  # PlotError, a ValueError naming the file
+    meta = saved.meta
+    try:
+        scene = scene_from_dict(saved.scene, str(meta.get("name") or path.stem))
+    except SceneError as exc:
+        raise ValueError(f"{str(path)!r}: its recorded scene is not valid: {exc}") from None
+    record = RunResult(
+        scene=scene,
+        t=saved.t,
+        z=saved.z,
+        L=saved.L,
+        eps=saved.eps,
+        c=saved.c,
+        Q=saved.Q,
+        status=str(meta.get("status", "ok")),
+        message=str(meta.get("message", "")),
+        work=dict(meta.get("work") or {}),
+    )
+    return _result(record, path)
