@@ -19,5 +19,12 @@ def test_api_reference_builds_without_warnings(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     page = (tmp_path / "html" / "modules.html").read_text(encoding="utf-8")
-    for name in ("stability.api.analyse", "stability.api.Analysis", "simulate.plots.run.draw_run"):
+    for name in (
+        "stability.api.analyse",
+        "stability.api.Analysis",
+        "simulate.plots.run.draw_run",
+        "simulate.api.result.Result",
+        "simulate.api.result.run",
+    ):
         assert f'id="{name}"' in page, name
+    assert "travelling_wave" in (tmp_path / "html" / "tutorial.html").read_text()  # included

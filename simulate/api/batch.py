@@ -6,6 +6,7 @@ r"""Many runs in the Python API: :func:`ensemble`, :func:`sweep`, :func:`load_ru
 
     runs = simulate.ensemble("fig3", seeds=8, directory="runs/fig3", workers=2)
     runs.counts()                    # runs per Fig 3 pattern class
+    runs.shares()                    # their shares, with Wilson 95 % intervals
     runs.summaries()                 # one dict per run: seed, values, summary
     for result in runs: ...          # each stored run as a simulate.Result
     runs.plot("fig3-runs.png")       # the picture of `simulate plot DIR`
@@ -139,6 +140,28 @@ class Runs:
         from simulate.plots.batch import batch_counts
 
         return batch_counts(self.index)
+
+    def shares(self) -> dict[str, tuple[float, float, float]]:
+        """Share of each Fig 3 class among the classified runs, with its Wilson 95 % interval.
+
+        Returns
+        -------
+        dict
+            ``{class: (share, low, high)}`` over :data:`simulate.runs.analysis.PATTERNS`,
+            from :meth:`counts` (the bars of :meth:`plot`); ``(0, 0, 1)`` each
+            when no run has a class (a tube that is not periodic).
+        """
+        from simulate.runs.analysis import wilson_interval
+
+        counts = self.counts()
+        n = sum(counts.values())
+        out = {}
+        for c, k in counts.items():
+            share = k / n if n else 0.0
+            low, high = wilson_interval(k, n)
+            # the bounds of a count of 0 or n are the share itself only up to round-off
+            out[c] = (share, min(low, share), max(high, share))
+        return out
 
     def plot(self, path: str | Path | None = None):
         """The picture of ``simulate plot DIR``: class shares, wave sizes, a few kymographs.

@@ -272,6 +272,10 @@ def test_ensemble_gives_its_index_results_summaries_and_picture(ensemble_runs, t
     counts = runs.counts()
     assert sum(counts.values()) == sum(row["pattern"] is not None for row in rows)
     assert counts == {c: sum(row["pattern"] == c for row in rows) for c in counts}
+    n = sum(counts.values())
+    for c, (share, low, high) in runs.shares().items():
+        assert share == counts[c] / n and low <= share <= high
+        assert (low == 0) == (counts[c] == 0) and (high == 1) == (counts[c] == n)
     pd = pytest.importorskip("pandas")
     frame = runs.table()
     assert isinstance(frame, pd.DataFrame) and frame.to_dict("records") == rows
