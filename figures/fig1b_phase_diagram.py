@@ -27,7 +27,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from stability.phase_diagram import phase_diagram
+import stability
 
 HERE = Path(__file__).resolve().parent
 
@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-o", "--output", type=Path, default=HERE / "fig1b_phase_diagram.png")
     parser.add_argument("--quick", action="store_true", help="a coarse 40x40 grid")
     args = parser.parse_args(argv)
-    diagram, paths = phase_diagram(args.output, quick=args.quick)
+    diagram = stability.compute_phase_diagram(quick=args.quick)
+    paths = diagram.plot(args.output)  # the PNG and the PDF
     print(f"wrote {', '.join(map(str, paths))} ({diagram.seconds:.2f} s); {diagram.counts()}")
     return 0
 

@@ -84,10 +84,9 @@ def continuation() -> list[dict]:
 
 def lambda_lin(mu: float) -> float:
     """λ_lin [m] at viscosity ``mu`` [Pa s], the other parameters the paper's."""
-    from stability.parameters import Parameters
-    from stability.spectrum import analyse
+    import stability
 
-    return analyse(Parameters(mu=mu)).lambda_lin_m
+    return stability.analyse(mu=mu).lambda_lin_m
 
 
 def power_fit(x, y) -> dict:

@@ -53,28 +53,33 @@ from figure_cli import require_data, write_data  # noqa: E402  (beside this scri
 MU = (0.5e-3, 0.75e-3, 1e-3, 1.5e-3, 2.25e-3, 3e-3, 4.5e-3)  # Pa s; the paper's is 1.5e-3
 
 
-def compute(lengths: str, points_per_lambda: int, path: Path, *extra: str) -> dict:
-    """Run the continuation (as ``simulate travelling-wave``) and write its JSON to ``path``."""
-    import contextlib
-    import io
+def compute(
+    lengths: tuple[float, float],
+    points_per_lambda: int,
+    *,
+    waves: tuple[int, ...] = (),
+    bisect_tol: float = 1e-4,
+    overrides: dict | None = None,
+) -> dict:
+    """The branch of ``simulate.travelling_wave`` on scene ``fig3``: its report, as JSON data."""
+    import simulate
 
-    from simulate.travelling.waves import configure, main
+    wave = simulate.travelling_wave(
+        "fig3",
+        overrides,
+        lengths=lengths,
+        waves=waves,
+        points_per_lambda=points_per_lambda,
+        bisect_tol=bisect_tol,
+    )
+    return json.loads(json.dumps(wave.to_dict()))  # tuples as lists: as the JSON reads back
 
-    parser = argparse.ArgumentParser()
-    configure(parser)
-    argv = ["--lengths", lengths, "--points-per-lambda", str(points_per_lambda), "-o", str(path)]
-    args = parser.parse_args([*argv, "--quiet", *extra])
-    with contextlib.redirect_stdout(io.StringIO()):
-        if main(args) != 0:
-            raise SystemExit(1)
-    return json.loads(path.read_text())
 
-
-def compute_mu(path: Path) -> list[dict]:
+def compute_mu() -> list[dict]:
     """L_lim for each viscosity in :data:`MU` (32 points per λ_lin, where it is converged)."""
     out = []
     for mu in MU:
-        d = compute("1:14", 32, path, "--bisect-tol", "1e-5", "--set", f"parameters.mu={mu}")
+        d = compute((1, 14), 32, bisect_tol=1e-5, overrides={"parameters.mu": mu})
         out.append(
             {
                 "mu_pa_s": mu,
@@ -84,7 +89,6 @@ def compute_mu(path: Path) -> list[dict]:
                 "branch_end_over_lambda_lin": d["branch_end_over_lambda_lin"],
             }
         )
-    path.unlink()
     return out
 
 
@@ -191,8 +195,8 @@ def plot(data: dict, out: Path, fig4: dict | None = None) -> list[Path]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    pts = data["branch"]
-    x = np.array([p["length_over_lambda_lin"] for p in pts])
+    from simulate.plots.branch import branch_panels
+
     mu = data.get("mu_dependence")
     cols = 2 + bool(mu)
     fig = plt.figure(figsize=(5.5 * cols, 8), constrained_layout=True)
@@ -200,43 +204,7 @@ def plot(data: dict, out: Path, fig4: dict | None = None) -> list[Path]:
     plot_waves(fig, grid, data, fig4)
     ax = [fig.add_subplot(grid[0, 0])]
     ax += [fig.add_subplot(grid[i, 0], sharex=ax[0]) for i in (1, 2)]
-    ax[0].plot(x, [1e3 * p["speed_m_per_s"] for p in pts], ".-")
-    ax[0].set_ylabel("speed c [mm/s]")
-    ax[1].plot(x, [p["amplitude"] for p in pts], ".-")
-    ax[1].set_ylabel("amplitude of ε")
-    ax[2].plot(
-        x, [1e3 * p["leading_growth_rate_per_s"] for p in pts], ".-", label="long waves (λ ≥ 10 a*)"
-    )
-    ax[2].plot(
-        x,
-        [1e3 * p["leading_growth_rate_all_modes_per_s"] for p in pts],
-        "--",
-        label="every kept mode",
-    )
-    ax[2].axhline(0, color="k", lw=0.5)
-    ax[2].set_ylabel("leading growth rate [1/ks]")
-    ax[2].set_xlabel("L / λ_lin")
-    marks = [
-        (data["L_lim_over_lambda_lin"], "C3", "L_lim (long waves)"),
-        (data["L_lim_all_modes_over_lambda_lin"], "C4", "L_lim (every mode)"),
-        (data["paper_L_lim_over_lambda_lin"], "0.5", "paper: 6.6"),
-        (data["linear_neutral_point_mode_1_over_lambda_lin"], "C2", "mode 1 neutral (linear)"),
-        (data.get("linear_short_neutral_point_mode_1_over_lambda_lin"), "C2", None),
-    ]
-    for value, color, label in marks:
-        if value is not None and x.min() <= value <= x.max() + 0.5:
-            for a in ax:
-                a.axvline(value, color=color, lw=0.8, ls=":")
-            if label:
-                ax[2].plot([], [], color=color, ls=":", label=label)
-    ax[2].legend(fontsize=7)
-    end = data["branch_end_over_lambda_lin"]
-    ax[0].set_title(
-        f"one-wave branch, {data['points_per_lambda_lin']} points/λ_lin; end {end:.6f}"
-        if end
-        else f"one-wave branch, {data['points_per_lambda_lin']} points/λ_lin",
-        fontsize=9,
-    )
+    branch_panels(ax, data)  # panels (a)-(c), as simulate.TravellingWave.plot draws them
     if mu:
         m = np.array([r["mu_pa_s"] for r in mu])
         L_lim = np.array([r["L_lim_over_lambda_lin"] * r["lambda_lin_m"] for r in mu])
@@ -273,14 +241,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.replot:
         data = require_data(data_path, flag="--replot")
     elif args.quick:
-        data = compute("0.5:3", 32, data_path, "--waves", "1,2")
+        data = compute((0.5, 3), 32, waves=(1, 2))
+        write_data(data_path, data, indent=2)
     else:
-        data = compute("0.1:10", 64, data_path, "--waves", "1,2,3")
-        long_tube = compute("0.1:10", 32, data_path.with_name("long.json"), "--waves", "24")
-        data_path.with_name("long.json").unlink()
+        data = compute((0.1, 10), 64, waves=(1, 2, 3))
+        long_tube = compute((0.1, 10), 32, waves=(24,))
         data["waves"] += long_tube["waves"]
         data["wall_s"]["waves_24_at_32_points_per_lambda_lin"] = long_tube["wall_s"]["waves_24"]
-        data["mu_dependence"] = compute_mu(data_path.with_name("mu.json"))
+        data["mu_dependence"] = compute_mu()
         write_data(data_path, data, indent=2)
     paths = plot(data, args.output, read_fig4())
     print(f"wrote {', '.join(map(str, paths))} and {data_path}; wall {data['wall_s']}")
