@@ -100,7 +100,7 @@ def tw_residual(eps: np.ndarray, modes: int = RESIDUAL_MODES) -> float:
 def history(r, lam: float, period: float) -> dict:
     """Per linear period: L/λ_lin, the dominant mode (L over the wave size) and, for
     periodic tubes, the travelling-wave residual."""
-    from simulate.runs.analysis import wave_size
+    from simulate import wave_size
 
     periodic = r.scene.tube.boundary == "periodic"
     dt = r.t[1] - r.t[0]
@@ -146,16 +146,12 @@ def split_of(h: dict, settle: int = 10) -> dict | None:
 
 def run_one(s: dict) -> dict:
     """Run one spec (in a worker process) and reduce it to a JSON-able record."""
-    from simulate.runs.runner import RunFailed, run
-    from simulate.scenes.reading import load_scene
+    import simulate
 
     t0 = time.perf_counter()
-    sc = load_scene(s["scene"], s["sets"])
-    status, message = "ok", ""
-    try:
-        r = run(sc)
-    except RunFailed as exc:
-        r, status, message = exc.result, "failed", str(exc)
+    sc = simulate.load_scene(s["scene"], s["sets"])
+    r = simulate.run(sc)  # a run that stopped early is returned too (and warned about)
+    status, message = r.status, r.message
     lam, T, a = sc.lambda_lin_m, sc.period_s, sc.parameters.a
     out = {
         "spec": s,
@@ -170,7 +166,7 @@ def run_one(s: dict) -> dict:
     }
     if len(r.t) < 20:
         return out
-    summ = r.summary()
+    summ = r.summary
     h = history(r, lam, T)
     w = min(len(r.t), int(round(10 * T / (r.t[1] - r.t[0]))) + 1)
     speed = r.Q[-w:] / (math.pi * (a * (1 + r.eps[-w:])) ** 2) * 1e6  # µm/s

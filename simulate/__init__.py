@@ -22,11 +22,14 @@ from __future__ import annotations
 import importlib
 
 __all__ = [
+    "PATTERNS",
     "Result",
     "Runs",
     "Scene",
     "SceneError",
     "TravellingWave",
+    "classify_pattern",
+    "dominant_period",
     "ensemble",
     "load_result",
     "load_runs",
@@ -35,6 +38,8 @@ __all__ = [
     "shipped_scenes",
     "sweep",
     "travelling_wave",
+    "wave_size",
+    "wilson_interval",
 ]
 
 

@@ -9,7 +9,12 @@
   :class:`~simulate.api.batch.Runs`;
 * :func:`~simulate.api.batch.load_runs`: open an ensemble or sweep directory;
 * :func:`~simulate.api.travelling.travelling_wave`: the travelling-wave branch, giving
-  :class:`~simulate.api.travelling.TravellingWave`.
+  :class:`~simulate.api.travelling.TravellingWave`;
+* the observables of a run's arrays, for windows of one's own
+  (:mod:`simulate.runs.analysis`): :func:`~simulate.runs.analysis.wave_size`,
+  :func:`~simulate.runs.analysis.dominant_period`,
+  :func:`~simulate.runs.analysis.classify_pattern` (into :data:`~simulate.runs.analysis.PATTERNS`)
+  and :func:`~simulate.runs.analysis.wilson_interval`.
 
 Bad input raises a :class:`ValueError` (a :class:`~simulate.scenes.reading.SceneError`
 for scenes) whose one-line message names the argument, key or file.
@@ -19,14 +24,24 @@ from simulate.api.batch import Runs, ensemble, load_runs, sweep
 from simulate.api.result import Result, load_result, run
 from simulate.api.scenes import load_scene
 from simulate.api.travelling import TravellingWave, travelling_wave
+from simulate.runs.analysis import (
+    PATTERNS,
+    classify_pattern,
+    dominant_period,
+    wave_size,
+    wilson_interval,
+)
 from simulate.scenes.reading import Scene, SceneError, shipped_scenes
 
 __all__ = [
+    "PATTERNS",
     "Result",
     "Runs",
     "Scene",
     "SceneError",
     "TravellingWave",
+    "classify_pattern",
+    "dominant_period",
     "ensemble",
     "load_result",
     "load_runs",
@@ -35,4 +50,6 @@ __all__ = [
     "shipped_scenes",
     "sweep",
     "travelling_wave",
+    "wave_size",
+    "wilson_interval",
 ]

@@ -80,6 +80,9 @@ def test_import_is_cheap_and_every_name_is_documented():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+    import simulate.api
+
+    assert simulate.__all__ == simulate.api.__all__  # the lazy names are the API's
     for name in simulate.__all__:
         value = getattr(simulate, name)
         assert value.__doc__ and value.__doc__.strip(), name
