@@ -92,7 +92,7 @@ def protocol(quick: bool) -> dict:
 
 def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dict):
     """The Fig 3 tube of ``length`` λ_lin on ``n`` points, ``proto['periods']`` periods."""
-    from simulate.scenes.reading import load_scene
+    from simulate import load_scene
 
     t_end = proto["periods"] * load_scene("fig3").period_s
     return load_scene(
@@ -114,14 +114,17 @@ def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dic
 
 
 def _once(scene) -> tuple[float, dict, str]:
-    from simulate.runs.runner import RunFailed, run
+    import warnings
+
+    import simulate
 
     start = time.perf_counter()
-    try:
-        work, status = run(scene).work, "ok"
-    except RunFailed as exc:
-        work, status = exc.result.work, f"failed: {exc}"
-    return time.perf_counter() - start, work, status
+    with warnings.catch_warnings():  # a stopped run is recorded as failed, not warned about
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = simulate.run(scene)  # its summary, never read here, is not computed
+    wall = time.perf_counter() - start
+    status = "ok" if result.status == "ok" else f"failed: {result.message}"
+    return wall, result.work, status
 
 
 def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -> dict:

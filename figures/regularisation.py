@@ -150,23 +150,19 @@ def spatial_psd(eps: np.ndarray, periodic: bool) -> list[float]:
 
 def run_job(job: dict) -> dict:
     """Run one job; the record holds the job, the summary and the extras."""
-    from simulate.runs.analysis import dominant_period
-    from simulate.runs.runner import RunFailed, run
-    from simulate.scenes.reading import load_scene
+    import warnings
 
-    scene = load_scene(job["scene"], overrides(job))
+    import simulate
+    from simulate import dominant_period
+
+    scene = simulate.load_scene(job["scene"], overrides(job))
     start = time.perf_counter()
-    try:
-        result = run(scene)
-    except RunFailed as exc:
-        result = exc.result
+    with warnings.catch_warnings():  # a stopped run is a data point here: its status is recorded
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = simulate.run(scene)
     wall = time.perf_counter() - start
     record = dict(job)
-    try:
-        summary = result.summary()
-    except ValueError as exc:  # no finite frame at all
-        summary = {"status": result.status, "message": f"{result.message}; summary: {exc}"}
-    record.update({k: v for k, v in summary.items()})
+    record.update(result.summary)  # a run too short to summarise: status and message only
     record["wall_s"] = wall
     ok = np.all(np.isfinite(result.eps), axis=1)
     eps = result.eps[ok]

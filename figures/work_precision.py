@@ -9,7 +9,7 @@ What it shows
     (a) the growth rate :math:`\operatorname{Re}s` and the angular frequency
         :math:`\operatorname{Im}s` of one linear mode (scene ``mode``: L = λ_lin,
         mode 1, amplitude 1e-3, 2 periods, 17 frames) against the exact
-        dispersion relation (:func:`stability.spectrum.eigenvalues`), read from
+        dispersion relation (:func:`stability.dispersion`), read from
         the mode's Fourier amplitude by Prony's method (as
         ``tests/simulate/engine/test_theory.py``).  The amplitude is 1e-3, not the
         scene's 1e-6, because the error control is relative to the state
@@ -21,8 +21,8 @@ What it shows
         ``rtol`` = 1e-11, and the spatial error of an ``n`` sweep (at ``rtol``
         1e-10) against a finer grid (spectral 384, finite volumes 2048);
     (c) what users read from a saturated pattern after 60 periods: the period
-        (:func:`simulate.runs.analysis.dominant_period`, refined between bins), the
-        net and oscillating flux and max|ε| (``RunResult.summary``,
+        (:func:`simulate.dominant_period`, refined between bins), the
+        net and oscillating flux and max|ε| (``simulate.Result.summary``,
         :mod:`simulate.runs.analysis`) and the wave size (discrete: right or wrong),
         against a tight reference of the same physics (the wave size of a
         periodic tube is L/m, exact or off by a factor; with other ends it is
@@ -178,7 +178,7 @@ def protocol(quick: bool) -> dict:
 
 def _scene(solver: str, setting: dict, extra: tuple[str, ...]):
     """The scene of ``solver`` with one stepper ``setting`` and ``extra`` overrides."""
-    from simulate.scenes.reading import load_scene
+    from simulate import load_scene
 
     name, base = SOLVERS[solver]
     return load_scene(name, list(base) + list(extra) + _overrides(setting))
@@ -186,16 +186,19 @@ def _scene(solver: str, setting: dict, extra: tuple[str, ...]):
 
 def timed(scene, repeat: int, tick=None) -> tuple[object | None, dict]:
     """Run ``scene`` ``repeat`` times; the last result (None if it failed) and the work."""
-    from simulate.runs.runner import RunFailed, run
+    import warnings
+
+    import simulate
 
     walls, result, status, message = [], None, "ok", ""
     for _ in range(repeat):
         start = time.perf_counter()
-        try:
-            result = run(scene)
-        except RunFailed as exc:
-            result, status, message = None, "failed", str(exc)
+        with warnings.catch_warnings():  # a stopped run is recorded as failed, not warned about
+            warnings.simplefilter("ignore", RuntimeWarning)
+            result = simulate.run(scene)  # its summary is computed later, outside the timing
         walls.append(time.perf_counter() - start)
+        if result.status != "ok":
+            result, status, message = None, "failed", result.message
         if tick:
             tick()
         if result is None:
@@ -214,7 +217,7 @@ def prony(x: np.ndarray, dt: float) -> np.ndarray:
 
 def _settings(study: dict, solver: str, n: int) -> list[dict]:
     """Every (family, setting) of a study for one solver at its default n."""
-    from simulate.scenes.reading import load_scene
+    from simulate import load_scene
 
     T = load_scene("fig3").period_s
     out = []
@@ -230,17 +233,17 @@ def _settings(study: dict, solver: str, n: int) -> list[dict]:
 # ----------------------------------------------------------------------------- studies
 def study_linear(proto: dict, tick) -> dict:
     """(a) growth rate and frequency of one mode against the dispersion relation."""
-    from stability.spectrum import eigenvalues
+    from stability import dispersion
 
     p = proto["a"]
     out = {"records": [], "amplitude": AMPLITUDE}
     for solver in LINEAR_SOLVERS:
         for s in _settings(p, solver, p["n"][solver]):
-            out["records"].append(_linear_run(solver, s, proto["repeat"], tick, eigenvalues))
+            out["records"].append(_linear_run(solver, s, proto["repeat"], tick, dispersion))
         # the nonlinear shift at the amplitude used: the same tight run at half the amplitude
         tight = {"stepper": "dopri5", "n": p["n"][solver], "rtol": 1e-11}
-        a1 = _linear_run(solver, tight, 1, tick, eigenvalues, raw=True)
-        a2 = _linear_run(solver, tight, 1, tick, eigenvalues, raw=True, amplitude=AMPLITUDE / 2)
+        a1 = _linear_run(solver, tight, 1, tick, dispersion, raw=True)
+        a2 = _linear_run(solver, tight, 1, tick, dispersion, raw=True, amplitude=AMPLITUDE / 2)
         # a shift ~ amplitude^2: the shift at AMPLITUDE is 4/3 of the difference
         out.setdefault("linear_floor", {})[solver] = {
             "growth_rate": float(abs(a1.real - a2.real) / abs(a1.real) * 4 / 3),
@@ -249,9 +252,9 @@ def study_linear(proto: dict, tick) -> dict:
     return out
 
 
-def _linear_run(solver, s, repeat, tick, eigenvalues, *, raw=False, amplitude=AMPLITUDE):
+def _linear_run(solver, s, repeat, tick, dispersion, *, raw=False, amplitude=AMPLITUDE):
     """One setting of (a): the record (or, with ``raw``, the measured exponent)."""
-    from simulate.scenes.reading import load_scene
+    from simulate import load_scene
 
     T = load_scene("fig3").period_s
     method = "spectral" if solver == "spectral" else "fd"
@@ -271,7 +274,7 @@ def _linear_run(solver, s, repeat, tick, eigenvalues, *, raw=False, amplitude=AM
     sim = roots[np.argmax(roots.imag)]
     if raw:
         return sim
-    th = eigenvalues(sc.parameters, np.array([2 * np.pi / sc.tube.length_m]))[:, 0]
+    th = dispersion(2 * np.pi / sc.tube.length_m, **sc.parameters.as_dict())[0]  # s_+, s_-
     th = th[np.argmax(th.imag)]
     rec |= {"s_sim": [sim.real, sim.imag], "s_theory": [th.real, th.imag]}
     rec["err_growth_rate"] = float(abs(sim.real - th.real) / abs(th.real))
@@ -288,7 +291,7 @@ def _overrides(s: dict) -> list[str]:
 
 def study_field(proto: dict, tick) -> dict:
     """(b) relative L2 error of eps after ``periods`` periods: temporal and spatial."""
-    from simulate.scenes.reading import load_scene
+    from simulate import load_scene
 
     p = proto["b"]
     T = load_scene("fig3").period_s
@@ -335,9 +338,9 @@ def _periodic(res) -> bool:
 
 def observables(res) -> dict:
     """Period, fluxes, max|eps| and wave size of the last periods of a run."""
-    from simulate.runs.analysis import dominant_period
+    from simulate import dominant_period
 
-    s = res.summary()
+    s = res.summary
     T = res.scene.period_s
     dt = res.t[1] - res.t[0]
     return {

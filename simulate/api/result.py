@@ -19,6 +19,7 @@ the picture :func:`simulate.plots.run.draw_run`'s, unchanged.
 
 from __future__ import annotations
 
+import functools
 import json
 import warnings
 from dataclasses import dataclass
@@ -41,20 +42,37 @@ class Result:
     ----------
     record : simulate.runs.result.RunResult
         The engine's record of the run, which the properties below read.
-    summary : dict
-        The observables of :meth:`RunResult.summary
-        <simulate.runs.result.RunResult.summary>` (the dict ``simulate run
-        --json`` prints, without its ``output`` key): status, seed, wave size,
-        period, flows, pattern class (periodic tubes), work.  For a file
-        that stored only the last periods of a run (an ensemble's
-        ``--store last:K``), it is the summary of the frames stored.
     path : pathlib.Path or None
         The file it was read from (:func:`load_result`); None for a fresh run.
     """
 
     record: RunResult
-    summary: dict
     path: Path | None = None
+
+    @functools.cached_property
+    def summary(self) -> dict:
+        """The observables of :meth:`RunResult.summary <simulate.runs.result.RunResult.summary>`.
+
+        The dict ``simulate run --json`` prints, without its ``output`` key:
+        status, seed, wave size, period, flows, pattern class (periodic
+        tubes), work; computed on first use (a timed run does not pay for it).
+        For a file that stored only the last periods of a run (an ensemble's
+        ``--store last:K``) it is the summary of the frames stored; for a run
+        that stopped too early to be summarised, its status, message, seed and work.
+        """
+        record = self.record
+        try:
+            return record.summary()
+        except Exception as exc:
+            if record.status == "ok":
+                raise
+            # a run that stopped too early to summarise (as simulate.runs.task records it)
+            return {
+                "status": record.status,
+                "message": f"{record.message}; no summary: {exc}",
+                "seed": record.scene.initial.seed,
+                "work": record.work,
+            }
 
     @property
     def t(self) -> np.ndarray:
@@ -239,10 +257,6 @@ class Result:
         )
 
 
-def _result(record: RunResult, path: Path | None = None) -> Result:
-    return Result(record, record.summary(), path)
-
-
 def run(scene_or_name: Scene | str | Path, overrides: Overrides = None, progress: bool = False):
     """Run a scene and return its :class:`Result`.
 
@@ -287,7 +301,7 @@ def run(scene_or_name: Scene | str | Path, overrides: Overrides = None, progress
     except RunFailed as exc:
         record = exc.result
         warnings.warn(f"{scene.name}: run {record.status}: {exc}", RuntimeWarning, stacklevel=2)
-    return _result(record)
+    return Result(record)
 
 
 def load_result(path: str | Path) -> Result:
@@ -336,4 +350,4 @@ def load_result(path: str | Path) -> Result:
         message=str(meta.get("message", "")),
         work=dict(meta.get("work") or {}),
     )
-    return _result(record, path)
+    return Result(record, path)
