@@ -79,34 +79,31 @@ def protocol(quick: bool) -> dict:
     }
 
 
-def batch(proto: dict):
-    """The :class:`simulate.runs.ensemble.Batch` of the grid: every (J_net, J_osc) and seed."""
-    from simulate.runs.ensemble import Batch, Job, scene_base
+def sweep(runs: Path, proto: dict, *, workers: int | None, progress: bool):
+    """The grid, every (J_net, J_osc) and seed, run (or completed) into ``runs`` as a sweep."""
+    from simulate import sweep as run_sweep
 
     overrides = (
         f"run.periods={proto['periods']}",
         f"numerics.n={proto['n']}",
         f"initial.noise_modes={proto['n'] // 4}",
     )
-    base, source = scene_base(SCENE, overrides)
-    jobs = []
-    k = 0
-    for jn in proto["J_net"]:
-        for jo in proto["J_osc"]:
-            sets = (f"flow.J_net={jn!r}", f"flow.J_osc={jo!r}")
-            values = (("flow.J_net", jn), ("flow.J_osc", jo))
-            jobs += [Job(f"point-{k:04d}-seed-{s:05d}", s, sets, values) for s in proto["seeds"]]
-            k += 1
     vary = {"flow.J_net": list(proto["J_net"]), "flow.J_osc": list(proto["J_osc"])}
-    return Batch("sweep", base, source, tuple(jobs), overrides, vary)
+    return run_sweep(
+        SCENE,
+        vary,
+        runs,
+        seeds=proto["seeds"],
+        overrides=overrides,
+        workers=workers,
+        progress=progress,
+    )
 
 
 def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) -> float:
     """Run (or complete) the grid into ``runs``; the wall time [s]."""
-    from simulate.runs.ensemble import run_batch
-
     start = time.perf_counter()
-    run_batch(batch(proto), runs, workers=workers, progress=progress)
+    sweep(runs, proto, workers=workers, progress=progress)
     return time.perf_counter() - start
 
 
@@ -119,7 +116,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float, L: float, lam: float
     window from which every window is within :data:`STABLE_TOL` of the last
     one (``None`` if the last two windows already differ).
     """
-    from simulate.runs.analysis import wave_size
+    from simulate import wave_size
 
     n_ok = int(np.sum(np.all(np.isfinite(eps), axis=1)))
     eps, t = eps[:n_ok], t[:n_ok]
@@ -142,10 +139,10 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float, L: float, lam: float
 
 def collect(runs: Path, proto: dict) -> dict:
     """Every run of the index (with its settling), the map of mean wave sizes and failures."""
-    from simulate.scenes.reading import scene_from_dict
+    from simulate import Runs
 
     index = require_data(runs / "index.json")
-    scene = scene_from_dict(index["scene"], index["source"])
+    scene = Runs(runs, index).scene
     period, lam = scene.period_s, scene.lambda_lin_m
     points, failed = [], []
     for e in index["runs"]:

@@ -65,6 +65,26 @@ class Runs:
         return self.index["runs"]
 
     @property
+    def scene(self) -> Scene:
+        """The scene the runs share, before each run's seed and varied values.
+
+        Rebuilt from the index (its ``initial.seed`` is not recorded: the
+        scene's default, 0, stands in).
+
+        Raises
+        ------
+        ValueError
+            If the recorded scene is not valid (naming the index).
+        """
+        from simulate.scenes.reading import SceneError, scene_from_dict
+
+        try:
+            return scene_from_dict(self.index["scene"], str(self.index.get("source", "index")))
+        except (SceneError, KeyError) as exc:
+            where = self.directory / "index.json"
+            raise ValueError(f"{str(where)!r}: its recorded scene is not valid: {exc}") from None
+
+    @property
     def vary(self) -> dict:
         """A sweep's varied keys and their values (empty for an ensemble)."""
         return dict(self.index.get("vary") or {})

@@ -256,6 +256,7 @@ def test_load_result_refuses_what_is_not_a_run(tmp_path):
 def test_ensemble_gives_its_index_results_summaries_and_picture(ensemble_runs, tmp_path):
     runs = ensemble_runs
     assert runs.kind == "ensemble" and len(runs) == 3 and runs.vary == {}
+    assert runs.scene.to_dict() == simulate.load_scene("fig3", FIG3).to_dict()  # seed 0 both
     assert [e["seed"] for e in runs.entries] == [0, 1, 2]
     on_disk = json.loads((runs.directory / "index.json").read_text())
     assert runs.index == on_disk
