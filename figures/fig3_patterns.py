@@ -86,7 +86,7 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float) -> dict:
     ``settled_periods``: the end of the first window from which every window
     has the final class; ``changes``: how often the class changed.
     """
-    from simulate.runs.analysis import classify_pattern
+    from simulate import classify_pattern
 
     dt = t[1] - t[0]
     per = int(round(period / dt))
@@ -110,11 +110,11 @@ def settling(eps: np.ndarray, t: np.ndarray, period: float) -> dict:
 
 def collect(runs: Path) -> dict:
     """Read the index and the runs of ``runs``: summaries, settling, class counts."""
-    from simulate.runs.analysis import PATTERNS, pattern_features
-    from simulate.scenes.reading import scene_from_dict
+    from simulate import PATTERNS, Runs
+    from simulate.runs.analysis import pattern_features  # the classifier's inputs, as data
 
     index = require_data(runs / "index.json")
-    scene = scene_from_dict(index["scene"], index["source"])
+    scene = Runs(runs, index).scene
     period, area = scene.period_s, math.pi * scene.parameters.a**2
     out_runs, failed = [], []
     for e in index["runs"]:
@@ -240,7 +240,7 @@ def plot(data: dict, runs: Path, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from simulate.runs.analysis import PATTERNS
+    from simulate import PATTERNS
 
     found = [p for p in PATTERNS if data["probabilities"][p]["count"]]
     colours = {p: f"C{i}" for i, p in enumerate(PATTERNS)}
@@ -351,10 +351,10 @@ def main(argv: list[str] | None = None) -> int:
     runs = args.data or args.runs or ROOT / "runs" / default_runs
     wall = None
     if args.data is None and not args.plot_only:
-        from simulate.runs.ensemble import run_ensemble
+        from simulate import ensemble
 
         start = time.perf_counter()
-        run_ensemble(
+        ensemble(
             "fig3",
             range(args.first_seed, args.first_seed + seeds),
             runs,
