@@ -158,7 +158,7 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     biasing the ones that happened to run then."""
     from tqdm import tqdm
 
-    from simulate.runs.provenance import code_commit, machine
+    from simulate import code_commit, machine
 
     jobs = [
         ("n", m, reg, n, 2.0, r) for (m, reg), ns in proto["n"].items() for n in ns for r in RTOLS

@@ -363,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet,
         )
         wall = time.perf_counter() - start
-    from simulate.runs.provenance import machine
+    from simulate import machine
 
     data = {
         "figure": "Fig 3: patterns of a periodic tube at L = 2 lambda_lin",

@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
             r["spec"]["name"]: r
             for r in run_all(specs, runs, workers=args.workers, progress=not args.quiet)
         }
-        from simulate.runs.provenance import machine
+        from simulate import machine
 
         get = [recs.get(s["name"]) or {"spec": s, "status": "missing"} for s in parts["fig4"]]
         rates = [

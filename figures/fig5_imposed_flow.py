@@ -329,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = simulate(runs, proto, workers=args.workers, progress=not args.quiet)
     path = data_path(args.output)
     previous = read_data(path)
-    from simulate.runs.provenance import machine
+    from simulate import machine
 
     data = {
         "figure": "Fig 5: wave size over an imposed flow (J_net, J_osc)",

@@ -273,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
             if len(ok) >= 3
             else None,
         }
-        from simulate.runs.provenance import machine
+        from simulate import machine
 
         start_as = {"initial_length_over_lambda_lin": fig4.L0, "n_initial": fig4.N0,
                     "start": "travelling mode 1, amplitude 0.01"}  # fmt: skip

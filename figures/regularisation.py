@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simulate.runs.provenance import machine  # noqa: E402
+from simulate import machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

@@ -412,7 +412,7 @@ def simulate_all(proto: dict, only: set[str], progress: bool, previous: dict | N
     """Run the studies in ``only``; the others are kept from ``previous`` (same protocol)."""
     from tqdm import tqdm
 
-    from simulate.runs.provenance import code_commit, machine
+    from simulate import code_commit, machine
 
     data = {"protocol": proto}
     if previous and previous.get("protocol") == json.loads(json.dumps(proto)):

@@ -14,7 +14,9 @@
   (:mod:`simulate.runs.analysis`): :func:`~simulate.runs.analysis.wave_size`,
   :func:`~simulate.runs.analysis.dominant_period`,
   :func:`~simulate.runs.analysis.classify_pattern` (into :data:`~simulate.runs.analysis.PATTERNS`)
-  and :func:`~simulate.runs.analysis.wilson_interval`.
+  and :func:`~simulate.runs.analysis.wilson_interval`;
+* where a result was computed, to record beside it (:mod:`simulate.runs.provenance`):
+  :func:`~simulate.runs.provenance.machine` and :func:`~simulate.runs.provenance.code_commit`.
 
 Bad input raises a :class:`ValueError` (a :class:`~simulate.scenes.reading.SceneError`
 for scenes) whose one-line message names the argument, key or file.
@@ -31,6 +33,7 @@ from simulate.runs.analysis import (
     wave_size,
     wilson_interval,
 )
+from simulate.runs.provenance import code_commit, machine
 from simulate.scenes.reading import Scene, SceneError, shipped_scenes
 
 __all__ = [
@@ -41,11 +44,13 @@ __all__ = [
     "SceneError",
     "TravellingWave",
     "classify_pattern",
+    "code_commit",
     "dominant_period",
     "ensemble",
     "load_result",
     "load_runs",
     "load_scene",
+    "machine",
     "run",
     "shipped_scenes",
     "sweep",
