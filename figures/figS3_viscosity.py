@@ -84,10 +84,9 @@ def continuation() -> list[dict]:
 
 def lambda_lin(mu: float) -> float:
     """λ_lin [m] at viscosity ``mu`` [Pa s], the other parameters the paper's."""
-    from stability.parameters import Parameters
-    from stability.spectrum import analyse
+    import stability
 
-    return analyse(Parameters(mu=mu)).lambda_lin_m
+    return stability.analyse(mu=mu).lambda_lin_m
 
 
 def power_fit(x, y) -> dict:
@@ -274,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
             if len(ok) >= 3
             else None,
         }
-        from simulate.runs.provenance import machine
+        from simulate import machine
 
         start_as = {"initial_length_over_lambda_lin": fig4.L0, "n_initial": fig4.N0,
                     "start": "travelling mode 1, amplitude 0.01"}  # fmt: skip
