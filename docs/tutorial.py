@@ -151,7 +151,36 @@ for row in runs.summaries():
 runs.plot(OUT / "ensemble.png")
 
 # %% [markdown]
-# ## 5. The travelling-wave branch
+# ## 5. A model variant: your own constitutive law
+#
+# The model is stated once, in sympy, from four laws (`elastic`, `activation`,
+# `softening`, `release`); a scene may replace any of them in `[model.laws]`,
+# with constants of its own in `[model.constants]`.  The shipped `hill` scene
+# activates the contractile stress by a Hill function of the concentration,
+# `c**n / (K**n + c**n) * (1 + K**n)` with n = 2, K = 0.8.  The theory is derived
+# for the variant, and the simulation runs terms generated from the same laws.
+
+# %%
+quick = {"run.periods": 12, "numerics.n": 64, "initial.noise_modes": 8}
+hill = simulate.load_scene("hill", quick if QUICK else None)
+variant = stability.analyse(scene=hill.source)
+paper = stability.analyse()
+print(f"laws: {dict(hill.laws.given)}, constants {dict(hill.laws.constants)}")
+lam = (paper.lambda_lin_m * 1e3, variant.lambda_lin_m * 1e3)
+print(f"lambda_lin: paper {lam[0]:.4f} mm, variant {lam[1]:.4f} mm")
+print(f"period: paper {paper.period_s:.2f} s, variant {variant.period_s:.2f} s")
+hill_run = simulate.run(hill)
+summary = hill_run.summary
+print(f"variant run: pattern {summary['pattern']}, period {summary['period_s']:.1f} s")
+
+# %% [markdown]
+# Only the activation's value and slope at the uniform state enter the linear
+# matrix; here f(1) = 1 keeps its trace (so λ_lin) and f'(1) = 0.78 lowers the
+# frequency.  `stability report --scene simulate/scenes/hill.toml` says which of
+# the paper's printed formulas still apply.
+
+# %% [markdown]
+# ## 6. The travelling-wave branch
 #
 # A one-wave travelling state exists over a range of tube lengths; continued
 # in L with its stability in the moving frame, it loses stability at L_lim

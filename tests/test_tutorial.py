@@ -78,3 +78,17 @@ def test_the_runs_use_the_tutorials_parameters(tutorial):
         assert runs.index["scene"]["parameters"][name] == value, name
     for name, (share, _, _) in runs.shares().items():
         assert f"{name:>18}: {share:5.0%}" in stdout
+
+
+def test_the_variant_cell_derives_the_variants_own_period(tutorial):
+    # The Hill variant (f(1) = 1, f'(1) = 0.78): λ_lin is the paper's, the period
+    # is not; both printed as stability.analyse derives them for the scene.
+    _, stdout = tutorial
+    hill = stability.analyse(scene=simulate.load_scene("hill").source)
+    paper = stability.analyse()
+    assert f"period: paper {paper.period_s:.2f} s, variant {hill.period_s:.2f} s" in stdout
+    assert hill.period_s > 1.1 * paper.period_s
+    run_period = float(re.search(r"variant run: pattern \S+, period (\S+) s", stdout).group(1))
+    # 12 quick periods on 64 points from noise: the run's period within 5 % of the
+    # variant's linear one (measured 1.5 %), and far from the paper's (14 % off).
+    assert abs(run_period / hill.period_s - 1) < 0.05
