@@ -80,8 +80,8 @@ from pathlib import Path
 import numpy as np
 
 from simulate.runs.jobs import Batch, Job, override_keys, run_batch, scene_base
-from simulate.scenes.reading import Scene, SceneError
 from simulate.runs.store import INDEX, EnsembleError, Storage, StoreFailed, one_line
+from simulate.scenes.reading import Scene, SceneError
 
 __all__ = [
     "INDEX",
@@ -200,8 +200,9 @@ def add_batch_arguments(parser: argparse.ArgumentParser, *, seeds_required: bool
         "--members",
         type=int,
         metavar="M",
-        help="runs integrated together as one array (default: the runs spread evenly "
-        "over the workers, at most 32 at a time; 1: each run alone)",
+        help="runs integrated together as one array (default: the seeds of a point "
+        "together, spread over the workers when there are fewer points than workers, "
+        "at most 32 at a time; 1: each run alone)",
     )
     parser.add_argument(
         "--store",

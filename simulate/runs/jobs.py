@@ -33,7 +33,6 @@ from pathlib import Path
 
 from simulate.runs import pool
 from simulate.runs.runner import batch_key
-from simulate.scenes.reading import Scene, SceneError, load_scene, scene_from_dict
 from simulate.runs.store import (
     INDEX,
     EnsembleError,
@@ -52,6 +51,7 @@ from simulate.runs.store import (
     write_index,
 )
 from simulate.runs.task import execute, failure
+from simulate.scenes.reading import Scene, SceneError, load_scene, scene_from_dict
 
 __all__ = ["Batch", "Job", "run_batch", "scene_base"]
 
@@ -138,7 +138,9 @@ def run_batch(
     members
         Runs integrated together as one array (jobs that differ only in
         ``[initial]``); default: the pending runs of a group spread evenly over
-        the workers, at most :data:`MAX_MEMBERS` per batch.  1 runs each alone.
+        the workers when there are fewer groups than workers (an ensemble),
+        else each group whole (a sweep's points), at most :data:`MAX_MEMBERS`
+        per batch.  1 runs each alone.
     store
         What each run's file keeps (:class:`~simulate.runs.store.Storage`: ``"all"``
         frames, the ``"last:K"`` periods, or the ``"summary"`` in the index
@@ -249,9 +251,13 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
             scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
             keys[job.overrides] = batch_key(scene)
         groups.setdefault(keys[job.overrides], []).append(job)
+    # A group is split over the workers only when there are fewer groups than
+    # workers: a sweep's many points already keep every worker busy, and a
+    # whole group per batch costs less per run (one program for all its seeds).
+    share = max(1, max(workers, 1) // max(len(groups), 1))
     out = []
     for group in groups.values():
-        size = members or min(MAX_MEMBERS, -(-len(group) // max(workers, 1)))
+        size = members or min(MAX_MEMBERS, -(-len(group) // share))
         out += [group[i : i + size] for i in range(0, len(group), size)]
     return out
 

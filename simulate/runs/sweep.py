@@ -46,8 +46,8 @@ from simulate.runs.ensemble import (  # the shared command-line parts
     scene_base,
     seeds_of,
 )
-from simulate.scenes.reading import Scene, load_scene
 from simulate.runs.store import Storage
+from simulate.scenes.reading import Scene, load_scene
 
 __all__ = ["configure", "main", "parse_vary", "run_sweep", "sweep_batch"]
 

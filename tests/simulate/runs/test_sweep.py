@@ -1,0 +1,137 @@
+"""Sweeps over several keys (issue 14 §3): the grid with seeds, on a dask
+cluster or in local processes with the same results, resuming, the batches of a
+point's seeds, and a progress bar over the whole grid."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from simulate.runs.jobs import _chunks
+from simulate.runs.sweep import run_sweep, sweep_batch
+from simulate.scenes.reading import load_scene
+
+# A cheap noisy scene: finite volumes (bitwise the same whatever batch a run is
+# in, so a run on the cluster must equal the local one exactly), 32 points, two
+# periods; the noise makes each seed a different run.
+CHEAP = ['numerics.method="fd"', "numerics.n=32", "initial.noise_modes=8", "run.periods=2"]
+VARY = {"tube.length": [1.5, 2.0, 2.5], "parameters.eps_c": [0.28, 0.3, 0.32]}
+SEEDS = [0, 1]
+
+
+def simulate(*args, cwd):
+    return subprocess.run(
+        [sys.executable, "-m", "simulate.commands.main", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+    )
+
+
+def index(out):
+    return json.loads((out / "index.json").read_text())
+
+
+def stamps(out):
+    """Identity of every result file: a file rewritten (tmp + replace) changes it."""
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in out.glob("*.npz")}
+
+
+def grid():
+    """The 3 x 3 x 2 runs in sweep order (first key slowest, seeds fastest)."""
+    return [
+        (i, {"tube.length": length, "parameters.eps_c": eps_c}, seed)
+        for i, (length, eps_c) in enumerate(
+            (a, b) for a in VARY["tube.length"] for b in VARY["parameters.eps_c"]
+        )
+        for seed in SEEDS
+    ]
+
+
+def test_a_3x3x2_sweep_on_a_local_dask_cluster_equals_the_local_one(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    remote, here = tmp_path / "remote", tmp_path / "here"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        entries = run_sweep(
+            "fig3", VARY, remote, seeds=SEEDS, overrides=CHEAP, scheduler=address, progress=False
+        )
+        # Resume on the cluster from the command line: two runs lost, only they rerun,
+        # and the bar counts the whole grid from the 16 that are done.
+        idx = index(remote)
+        lost = {"point-0004-seed-00001", "point-0008-seed-00000"}
+        idx["runs"] = [e for e in idx["runs"] if e["run"] not in lost]
+        (remote / "index.json").write_text(json.dumps(idx))
+        before = stamps(remote)
+        args = ["sweep", "fig3", "-o", str(remote), "--scheduler", address, "--seeds", "2"]
+        for key, values in VARY.items():
+            args += ["--vary", f"{key}={','.join(map(str, values))}"]
+        for item in CHEAP:
+            args += ["--set", item]
+        r = simulate(*args, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+    assert "18 ok, 0 failed of 18 runs" in r.stdout
+    assert "16/18" in r.stderr and "18/18" in r.stderr and "Traceback" not in r.stderr
+    after = stamps(remote)
+    assert {n for n in after if after[n] != before.get(n)} == {f"{n}.npz" for n in lost}
+
+    local = run_sweep("fig3", VARY, here, seeds=SEEDS, overrides=CHEAP, workers=2, progress=False)
+    assert index(remote)["vary"] == index(here)["vary"] == VARY
+    assert len(entries) == len(local) == 18
+    for entry, other, (i, values, seed) in zip(entries, local, grid(), strict=True):
+        assert entry["run"] == other["run"] == f"point-{i:04d}-seed-{seed:05d}"
+        assert entry["status"] == "ok" and entry["seed"] == seed and entry["values"] == values
+        sets = [f"tube.length={values['tube.length']}"]
+        sets.append(f"parameters.eps_c={values['parameters.eps_c']}")
+        scene = load_scene("fig3", [*CHEAP, *sets, f"initial.seed={seed}"])
+        with np.load(remote / entry["file"]) as a, np.load(here / other["file"]) as b:
+            meta = json.loads(str(a["meta"]))
+            assert meta["scene"] == json.loads(json.dumps(scene.to_dict()))
+            assert meta["seed"] == seed
+            for name in ("t", "eps", "c"):
+                assert np.array_equal(a[name], b[name]), (entry["run"], name)
+            # the flux is computed from the state after the step, by a program of
+            # the batch's size: a batch of one (the rerun) and of two differ by
+            # round-off there (measured 1.3e-16 of max |Q|), not in the state
+            scale = np.abs(b["Q"]).max()
+            assert np.allclose(a["Q"], b["Q"], rtol=0, atol=1e-13 * scale), entry["run"]
+        mine, theirs = (
+            {k: v for k, v in e["summary"].items() if k != "work"} for e in (entry, other)
+        )
+        assert mine == pytest.approx(theirs, rel=1e-12)  # the flows: the round-off above
+    # the nine points are nine different runs, the two seeds of a point too
+    eps = [np.load(here / e["file"])["eps"][-1] for e in local]
+    assert not np.allclose(eps[0], eps[1]) and not np.allclose(eps[0], eps[2])
+
+
+def test_the_progress_bar_counts_the_whole_grid(tmp_path):
+    args = ["sweep", "fig3", "--vary", "tube.length=1.5,2", "--vary", "parameters.eps_c=0.28,0.3"]
+    args += ["--seeds", "2", "-o", "out", "--workers", "2"]
+    for item in CHEAP:
+        args += ["--set", item]
+    r = simulate(*args, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "0/8" in r.stderr and "8/8" in r.stderr and "/4 " not in r.stderr
+    assert [e["values"] for e in index(tmp_path / "out")["runs"]][::2] == [
+        {"tube.length": a, "parameters.eps_c": b} for a in (1.5, 2) for b in (0.28, 0.3)
+    ]
+
+
+def test_a_points_seeds_are_batched_together_when_points_keep_the_workers_busy():
+    batch = sweep_batch("fig3", VARY, seeds=range(8), overrides=CHEAP)
+    jobs = list(batch.jobs)
+    # nine points of eight seeds on two workers: one batch per point, whole
+    chunks = _chunks(batch, jobs, None, 2)
+    assert [len(c) for c in chunks] == [8] * 9
+    assert all(len({j.overrides for j in c}) == 1 for c in chunks)
+    # one point on two workers: its seeds split over them (an ensemble's rule)
+    one = [j for j in jobs if j.overrides == jobs[0].overrides]
+    assert [len(c) for c in _chunks(batch, one, None, 2)] == [4, 4]
+    # an explicit --members wins
+    assert [len(c) for c in _chunks(batch, jobs, 3, 2)] == [3, 3, 2] * 9
