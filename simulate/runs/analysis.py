@@ -33,6 +33,13 @@ negative temporal frequencies (:math:`|d|\to1` for a wave travelling one way,
 * ``two-antisymmetric``: ``m = 2`` and :math:`|d_2|\le0.6` (mirror-symmetric
   waves, no net flow);
 * ``other``: everything else (including uniform states).
+
+Outcomes (:func:`classify_outcome`, any state of a periodic tube): ``decayed``
+when the largest deviation :math:`\max|\epsilon-\bar\epsilon|` over the
+window is below :data:`DECAYED` (back to the uniform state, or never left
+it); ``stationary`` when the pattern does not move, the time standard
+deviation of :math:`\epsilon` at every point below :data:`STATIONARY` of that
+deviation; else its Fig 3 class.
 """
 
 from __future__ import annotations
@@ -49,8 +56,11 @@ __all__ = [
     "flow_stats",
     "classify_pattern",
     "classify_features",
+    "classify_outcome",
+    "outcome_features",
     "pattern_features",
     "PATTERNS",
+    "OUTCOMES",
 ]
 
 PATTERNS = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric", "other")
@@ -157,6 +167,45 @@ def classify_features(
             return "two-antisymmetric"
         return "two-waves" if features["mode1_over_mode2"] < asymmetry else "two-asymmetric"
     return "other"
+
+
+#: The largest deviation from the uniform state, max |ε - mean ε| over the
+#: window, below which a run has decayed: a tenth of the scenes' default noise
+#: (0.01) and a fiftieth of the saturated Fig 3 patterns (max |ε| ~ 0.06).  A run
+#: near onset that is still growing or decaying slowly above it is classed by
+#: its shape; its ``max_abs_eps`` says how far it got.
+DECAYED = 1e-3
+#: A pattern whose points move by less than this fraction of its deviation (the
+#: time standard deviation of ε, the largest over the tube, over max |ε - mean ε|)
+#: is stationary; a wave travelling or standing has 1/√2 of it (0.71).
+STATIONARY = 0.05
+
+#: Every outcome :func:`classify_outcome` gives: the two still ones, then the Fig 3 classes.
+OUTCOMES = ("decayed", "stationary", *PATTERNS)
+
+
+def outcome_features(eps: np.ndarray) -> dict:
+    """What :func:`classify_outcome` reads besides the Fig 3 features, for frames
+    ``eps`` ``(n_t, N)``: ``deviation``, max |ε - mean ε| over the frames (the
+    mean over the tube at each time), and ``motion``, the time standard deviation
+    of ε at each point, the largest over the tube, over ``deviation`` (0 if none)."""
+    x = eps - eps.mean(axis=-1, keepdims=True)
+    deviation = float(np.abs(x).max()) if x.size else 0.0
+    motion = float(eps.std(axis=0).max()) / deviation if deviation > 0 else 0.0
+    return {"deviation": deviation, "motion": motion}
+
+
+def classify_outcome(
+    eps: np.ndarray, *, decayed: float = DECAYED, stationary: float = STATIONARY
+) -> str:
+    """The outcome of periodic-tube frames ``eps`` ``(n_t, N)``: ``"decayed"``,
+    ``"stationary"`` or the Fig 3 class (module docstring; thresholds adjustable)."""
+    f = outcome_features(eps)
+    if f["deviation"] < decayed:
+        return "decayed"
+    if f["motion"] < stationary:
+        return "stationary"
+    return classify_pattern(eps)
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

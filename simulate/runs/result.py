@@ -9,7 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from simulate.runs.analysis import classify_pattern, dominant_period, flow_stats, wave_size
+from simulate.runs.analysis import (
+    classify_outcome,
+    classify_pattern,
+    dominant_period,
+    flow_stats,
+    wave_size,
+)
 
 __all__ = ["RunResult"]
 
@@ -76,6 +82,8 @@ class RunResult:
             "max_abs_eps": float(np.abs(self.eps[sl]).max()),
             "volume_drift": drift if sc.growth is None else None,
             "pattern": classify_pattern(self.eps[sl]) if periodic else None,
+            # the pattern, or decayed / stationary (analysis.classify_outcome)
+            "outcome": classify_outcome(self.eps[sl]) if periodic else None,
             "work": self.work,
         }
         return out

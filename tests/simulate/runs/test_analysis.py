@@ -7,8 +7,10 @@ import pytest
 
 from simulate.runs.analysis import (
     classify_features,
+    classify_outcome,
     classify_pattern,
     dominant_period,
+    outcome_features,
     pattern_features,
     wave_size,
 )
@@ -89,3 +91,39 @@ def test_period_is_refined_between_bins(period):
 
 def test_period_of_a_still_field_is_none():
     assert dominant_period(np.ones((20, N)), 1.0) is None
+
+
+def frozen(m, amp=0.05, wobble=0.0):
+    """A stationary pattern of mode ``m``, its amplitude wobbling by ``wobble`` in time."""
+    return amp * np.cos(2 * np.pi * m * Z) * (1 + wobble * np.cos(2 * np.pi * T))
+
+
+@pytest.mark.parametrize(
+    "eps, expected",
+    [
+        (np.zeros((NT, N)), "decayed"),
+        (travelling(1, amp=5e-4), "decayed"),  # a wave, but below a tenth of the noise
+        (frozen(3), "stationary"),
+        (frozen(1, wobble=0.05), "stationary"),  # motion 0.05 / sqrt 2 of the deviation
+        (frozen(2) + 0.05, "stationary"),  # a uniform offset is no deviation
+        (frozen(2, wobble=0.2), "two-antisymmetric"),  # mode 2 pulsing: a standing wave
+        (travelling(1), "one-wave"),
+        (travelling(1, amp=2e-3), "one-wave"),
+        (standing(2), "two-antisymmetric"),
+        (travelling(2) + travelling(1, amp=0.02), "two-asymmetric"),
+    ],
+)
+def test_outcomes_of_known_states(eps, expected):
+    assert classify_outcome(eps) == expected
+
+
+def test_outcome_features_and_thresholds():
+    f = outcome_features(frozen(2, wobble=0.1))
+    # deviation: the peak of cos times (1 + 0.1); motion: 0.1 amp / sqrt 2 of it,
+    # up to the sampling of a cosine at 200 times (a 1e-4 effect)
+    assert f["deviation"] == pytest.approx(0.055, rel=1e-9)
+    assert f["motion"] == pytest.approx(0.1 / np.sqrt(2) / 1.1, rel=1e-3)
+    assert classify_outcome(frozen(2, wobble=0.1)) == "two-antisymmetric"
+    assert classify_outcome(frozen(2, wobble=0.1), stationary=0.1) == "stationary"
+    assert classify_outcome(travelling(1, amp=2e-3), decayed=3e-3) == "decayed"
+    assert outcome_features(np.zeros((4, 8))) == {"deviation": 0.0, "motion": 0.0}
