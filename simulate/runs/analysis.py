@@ -34,12 +34,14 @@ negative temporal frequencies (:math:`|d|\to1` for a wave travelling one way,
   waves, no net flow);
 * ``other``: everything else (including uniform states).
 
-Outcomes (:func:`classify_outcome`, any state of a periodic tube): ``decayed``
-when the largest deviation :math:`\max|\epsilon-\bar\epsilon|` over the
-window is below :data:`DECAYED` (back to the uniform state, or never left
-it); ``stationary`` when the pattern does not move, the time standard
-deviation of :math:`\epsilon` at every point below :data:`STATIONARY` of that
-deviation; else its Fig 3 class.
+Outcomes (:func:`classify_outcome`, any state of a periodic tube), read from
+the second half of the window, so that a state reached within the window counts
+(a run shorter than ten periods has the whole run as its window): ``decayed``
+when the largest deviation :math:`\max|\epsilon-\bar\epsilon|` there is
+below :data:`DECAYED` (back to the uniform state, or never left it);
+``stationary`` when the pattern does not move, the time standard deviation of
+:math:`\epsilon` at every point below :data:`STATIONARY` of that deviation;
+else its Fig 3 class (from the whole window).
 """
 
 from __future__ import annotations
@@ -170,7 +172,7 @@ def classify_features(
 
 
 #: The largest deviation from the uniform state, max |ε - mean ε| over the
-#: window, below which a run has decayed: a tenth of the scenes' default noise
+#: second half of the window, below which a run has decayed: a tenth of the scenes' default noise
 #: (0.01) and a fiftieth of the saturated Fig 3 patterns (max |ε| ~ 0.06).  A run
 #: near onset that is still growing or decaying slowly above it is classed by
 #: its shape; its ``max_abs_eps`` says how far it got.
@@ -185,13 +187,15 @@ OUTCOMES = ("decayed", "stationary", *PATTERNS)
 
 
 def outcome_features(eps: np.ndarray) -> dict:
-    """What :func:`classify_outcome` reads besides the Fig 3 features, for frames
-    ``eps`` ``(n_t, N)``: ``deviation``, max |ε - mean ε| over the frames (the
-    mean over the tube at each time), and ``motion``, the time standard deviation
-    of ε at each point, the largest over the tube, over ``deviation`` (0 if none)."""
-    x = eps - eps.mean(axis=-1, keepdims=True)
+    """What :func:`classify_outcome` reads besides the Fig 3 features, from the
+    second half of frames ``eps`` ``(n_t, N)``: ``deviation``, max |ε - mean ε|
+    there (the mean over the tube at each time), and ``motion``, the time
+    standard deviation of ε at each point, the largest over the tube, over
+    ``deviation`` (0 if none)."""
+    late = eps[eps.shape[0] // 2 :]
+    x = late - late.mean(axis=-1, keepdims=True)
     deviation = float(np.abs(x).max()) if x.size else 0.0
-    motion = float(eps.std(axis=0).max()) / deviation if deviation > 0 else 0.0
+    motion = float(late.std(axis=0).max()) / deviation if deviation > 0 else 0.0
     return {"deviation": deviation, "motion": motion}
 
 

@@ -117,12 +117,23 @@ def test_outcomes_of_known_states(eps, expected):
     assert classify_outcome(eps) == expected
 
 
+def test_outcomes_read_the_state_reached_in_the_window():
+    half = NT // 2
+    settled = np.concatenate([travelling(1)[:half], frozen(3)[half:]])
+    assert classify_pattern(settled) == "one-wave"  # the whole window: its first half
+    assert classify_outcome(settled) == "stationary"
+    gone = np.concatenate([travelling(2)[:half], np.zeros((NT - half, N))])
+    assert classify_outcome(gone) == "decayed"
+    assert classify_outcome(gone[::-1]) == "two-waves"  # grown in the second half
+
+
 def test_outcome_features_and_thresholds():
     f = outcome_features(frozen(2, wobble=0.1))
-    # deviation: the peak of cos times (1 + 0.1); motion: 0.1 amp / sqrt 2 of it,
-    # up to the sampling of a cosine at 200 times (a 1e-4 effect)
-    assert f["deviation"] == pytest.approx(0.055, rel=1e-9)
-    assert f["motion"] == pytest.approx(0.1 / np.sqrt(2) / 1.1, rel=1e-3)
+    # over the second half (five whole periods at 20 frames each): the deviation is
+    # the peak of cos times (1 + 0.1), the motion 0.1 amp / sqrt 2 of it (a sampled
+    # cosine over whole periods has mean square 1/2 exactly)
+    assert f["deviation"] == pytest.approx(0.055, rel=1e-12)
+    assert f["motion"] == pytest.approx(0.1 / np.sqrt(2) / 1.1, rel=1e-12)
     assert classify_outcome(frozen(2, wobble=0.1)) == "two-antisymmetric"
     assert classify_outcome(frozen(2, wobble=0.1), stationary=0.1) == "stationary"
     assert classify_outcome(travelling(1, amp=2e-3), decayed=3e-3) == "decayed"
