@@ -5,13 +5,21 @@ continues the one-wave branch over ``A:B`` λ_lin (from a start-up run at
 ``max(A, 1)`` λ_lin, down to ``A`` first when ``A < 1``), bisects its loss of
 stability and, for each ``K`` of ``--waves``, the band of wave sizes where
 the K-wave state (the wave of length ``L/K`` repeated) is stable in a tube of
-length ``L`` (:mod:`simulate.travelling.multiwave`).  Bad input: one line on stderr and
-exit 2; a failure (no convergence): exit 1.
+length ``L`` (:mod:`simulate.travelling.multiwave`).
+
+``simulate travelling-wave [SCENE] --vary parameters.NAME=A:B [--length X] --json``
+continues it instead in the parameter ``NAME`` from ``A`` (a start-up run there)
+towards ``B`` at the fixed length ``X`` λ_lin (of the scene as given; default its
+``[tube]`` length), to its end if it ends before ``B``, and reports the end against
+the values where the tube's uniform state turns neutral, mode by mode
+(:mod:`simulate.travelling.parameter_continuation`).  Bad input: one line on stderr
+and exit 2; a failure (no convergence): exit 1.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 
 __all__ = ["configure", "main"]
 
@@ -21,7 +29,8 @@ def configure(parser) -> None:
     parser.description = (
         "Continue the one-wave travelling-wave branch of a periodic tube in length, with its "
         "stability; report where it loses stability (L_lim), where it ends, and the bands of "
-        "wave size where K-wave states are stable (--waves)."
+        "wave size where K-wave states are stable (--waves); or, with --vary, continue it in "
+        "a parameter at a fixed length and report where it ends against the tube's linear onset."
     )
     parser.add_argument(
         "scene", nargs="?", default="fig3", help="scene for parameters and numerics (fig3)"
@@ -31,9 +40,23 @@ def configure(parser) -> None:
     )
     parser.add_argument(
         "--lengths",
-        default="1:10",
+        default=None,
         metavar="A:B",
         help="lengths in lambda_lin (1:10); A < 1 also follows the branch down to A",
+    )
+    parser.add_argument(
+        "--vary",
+        default=None,
+        metavar="parameters.NAME=A:B",
+        help="continue in this parameter from A towards B at a fixed length instead "
+        "(e.g. parameters.eps_sigma=2:2.6, which moves the paper's alpha through 1)",
+    )
+    parser.add_argument(
+        "--length",
+        type=float,
+        default=None,
+        metavar="X",
+        help="with --vary: the tube length in lambda_lin (default: the scene's)",
     )
     parser.add_argument(
         "--waves",
@@ -88,8 +111,39 @@ def _waves(text: str | None) -> list[int]:
     return sorted(set(ks))
 
 
+def _vary(text: str) -> tuple[str, float, float]:
+    """``parameters.NAME=A:B`` as ``(NAME, A, B)``."""
+    from stability.parameters import PARAMETER_NAMES
+
+    key, sep, spec = (part.strip() for part in text.partition("="))
+    section, dot, name = key.partition(".")
+    if not (sep and dot) or section != "parameters" or name not in PARAMETER_NAMES:
+        raise _BadInput(
+            f"--vary {text!r}: expected parameters.NAME=A:B with NAME one of "
+            f"{', '.join(PARAMETER_NAMES)}"
+        )
+    try:
+        a, b = (float(x) for x in spec.split(":"))
+    except ValueError:
+        raise _BadInput(f"--vary {text!r}: A:B must be two numbers") from None
+    if not (math.isfinite(a) and math.isfinite(b)) or a == b:
+        raise _BadInput(f"--vary {text!r}: needs finite A != B")
+    return name, a, b
+
+
 def main(args) -> int:
     """Run ``simulate travelling-wave``; 0 on success, 2 for bad input, 1 on failure."""
+    if args.vary is not None:
+        return _main_vary(args)
+    if args.length is not None:
+        print("simulate travelling-wave: error: --length goes with --vary", file=sys.stderr)
+        return 2
+    args.lengths = args.lengths or "1:10"
+    return _main_lengths(args)
+
+
+def _main_lengths(args) -> int:
+    """The continuation in length (``--lengths``)."""
     import json
     import sys
     import time
@@ -171,4 +225,83 @@ def main(args) -> int:
                 f"(tube lengths {band['stable_length_over_lambda_lin']})"
             )
         print(f"{'branch':>42}: {len(out['branch'])} points")
+    return 0
+
+
+def _main_vary(args) -> int:
+    """The continuation in a parameter (``--vary``)."""
+    import json
+    import time
+
+    from simulate.scenes.reading import SceneError, load_scene
+    from simulate.travelling.branch_report import parameter_report
+    from simulate.travelling.continuation import grid_size
+    from simulate.travelling.parameter_continuation import continue_in_parameter, scene_at
+    from simulate.travelling.waves import NewtonFailed, start_from_simulation
+
+    prog = "simulate travelling-wave"
+    try:
+        if args.lengths is not None or args.waves is not None:
+            raise _BadInput(
+                "--vary continues at one length: give --length, not --lengths or --waves"
+            )
+        name, a, b = _vary(args.vary)
+        ppl = args.points_per_lambda or (32 if args.quick else 64)
+        if ppl < 16:
+            raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
+        if not args.start_periods > 0:
+            raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
+        if args.length is not None and not (0 < args.length and math.isfinite(args.length)):
+            raise _BadInput(f"--length must be positive, got {args.length}")
+        given = load_scene(args.scene, args.overrides)
+        if given.tube.boundary != "periodic":
+            raise _BadInput(
+                f'{given.name}: travelling waves need [tube] boundary = "periodic", '
+                f"got {given.tube.boundary!r}"
+            )
+        if given.lambda_lin_m is None:
+            raise _BadInput(
+                f"{given.name}: the uniform state has no oscillatory instability (no lambda_lin)"
+            )
+        lam = given.lambda_lin_m
+        L = given.tube.length_m if args.length is None else args.length * lam
+        placed = load_scene(args.scene, [*args.overrides, f"tube.length_m={L!r}"])
+        try:
+            start_scene, _ = scene_at(placed, name, a), scene_at(placed, name, b)
+        except SceneError as exc:
+            raise _BadInput(f"--vary {args.vary}: {exc}") from None
+        if start_scene.period_s is None:
+            raise _BadInput(
+                f"--vary {args.vary}: at {name} = {a:g} no oscillatory mode grows "
+                "(start where the wave exists)"
+            )
+    except (SceneError, _BadInput) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    from threadpoolctl import threadpool_limits
+
+    n = grid_size(L, lam, ppl)
+    try:
+        with threadpool_limits(1):  # as for --lengths
+            t0 = time.perf_counter()
+            start = start_from_simulation(start_scene, L, n, periods=args.start_periods)
+            t_start = time.perf_counter() - t0
+            branch = continue_in_parameter(start_scene, start, name, b, progress=not args.quiet)
+            branch.wall_s["start_run"] = t_start
+            out = parameter_report(branch, start_scene, b)
+    except (NewtonFailed, RuntimeError) as exc:
+        print(f"{prog}: failed: {exc}", file=sys.stderr)
+        return 1
+    out["length_over_lambda_lin"] = L / lam  # in the scene's lambda_lin as given
+    text = json.dumps(out, indent=2)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        for key, value in out.items():
+            if key != "branch":
+                print(f"{key:>32}: {value}")
+        print(f"{'branch':>32}: {len(out['branch'])} points")
     return 0

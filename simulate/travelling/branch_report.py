@@ -143,3 +143,145 @@ def report(branch, scene, opts) -> dict:
     out["note"] = branch.note
     out["branch"] = [p.as_dict(lam) for p in branch.points if p.stage != "bisection"]
     return out
+
+
+# ----------------------------------------------------------------------
+# The branch in a parameter at fixed length
+# ----------------------------------------------------------------------
+def mode_growth(scene, L: float, modes) -> np.ndarray:
+    """The growth rate [1/s] of each mode number in ``modes`` of a tube of length
+    ``L`` in the uniform state of ``scene`` (the larger Re s of the two branches)."""
+    from stability.spectrum import eigenvalues
+
+    k = 2 * math.pi * np.asarray(modes, dtype=float) / L
+    return eigenvalues(scene.parameters, k, scene.model).real.max(axis=0)
+
+
+def lubrication_modes(scene, L: float) -> np.ndarray:
+    """The mode numbers of a tube of length ``L`` with λ ≥ 10 a* (the lubrication
+    limit: the modes Fig 1B's criterion and the paper's α = 1 are about)."""
+    from stability.phase_diagram import LUBRICATION_MIN_WAVELENGTH
+
+    top = int(L / (LUBRICATION_MIN_WAVELENGTH * scene.parameters.a) * (1 + 1e-12))
+    return np.arange(1, max(top, 1) + 1)
+
+
+def _roots(f, lo: float, hi: float, samples: int = 400) -> list[float]:
+    """Every sign change of ``f`` on ``[lo, hi]`` (a uniform scan), refined by Brent."""
+    from scipy.optimize import brentq
+
+    x = np.linspace(lo, hi, samples)
+    y = np.array([f(v) for v in x])
+    return [
+        float(brentq(f, x[i], x[i + 1], xtol=1e-14, rtol=1e-13))
+        for i in np.flatnonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)
+    ]
+
+
+def linear_onsets(scene, name: str, L: float, lo: float, hi: float) -> dict:
+    """Where the uniform state of a tube of length ``L`` changes stability as
+    parameter ``name`` runs over ``[lo, hi]`` (each value rebuilt by
+    :func:`simulate.travelling.parameter_continuation.scene_at`).
+
+    Returns ``mode_1`` (the values where mode 1 turns neutral: the one-wave
+    branch's Hopf points), ``modes`` (per mode number of λ ≥ 10 a*, its neutral
+    values), ``tube`` (the values where the fastest of those modes turns
+    neutral: the finite tube's onset) and ``paper_alpha_1`` (the values where the
+    paper's α is 1, its criterion for an infinite tube).
+    """
+    from simulate.travelling.parameter_continuation import scene_at
+    from stability.phase_diagram import alpha_beta
+
+    lo, hi = sorted((lo, hi))
+    modes = lubrication_modes(scene, L)
+
+    def growth(v, m=None):
+        sc = scene_at(scene, name, v)
+        g = mode_growth(sc, L, modes if m is None else [m])
+        return float(g.max())
+
+    per_mode = {int(m): _roots(lambda v, m=m: growth(v, m), lo, hi) for m in modes}
+    return {
+        "mode_1": per_mode.get(1, []),
+        "modes": {m: v for m, v in per_mode.items() if v},
+        "tube": _roots(growth, lo, hi),
+        "paper_alpha_1": _roots(
+            lambda v: alpha_beta(scene_at(scene, name, v).parameters)[0] - 1.0, lo, hi
+        ),
+    }
+
+
+def character(branch, scene) -> str | None:
+    """``"supercritical"``, ``"subcritical"`` or None (no fitted end): the side of
+    its Hopf point the branch lies on, against mode 1's growth (the module docstring
+    of :mod:`simulate.travelling.parameter_continuation`)."""
+    from simulate.travelling.parameter_continuation import scene_at
+
+    if branch.end_value is None or branch.end_curvature is None:
+        return None
+    v, h = branch.end_value, 1e-6 * max(abs(branch.end_value), 1e-12)
+
+    def s1(x):
+        return float(mode_growth(scene_at(scene, branch.name, x), branch.L, [1])[0])
+
+    slope = (s1(v + h) - s1(v - h)) / (2 * h)
+    return "supercritical" if branch.end_curvature * slope > 0 else "subcritical"
+
+
+def parameter_report(branch, scene, target: float) -> dict:
+    """The JSON summary of a :class:`~simulate.travelling.parameter_continuation.ParameterBranch`
+    (see ``simulate travelling-wave --help``): the branch, its end against the linear
+    onsets of the tube, and the paper's α along it."""
+    from simulate.travelling.parameter_continuation import scene_at
+    from stability.phase_diagram import alpha_beta
+
+    name, L, lam = branch.name, branch.L, scene.lambda_lin_m
+    start = branch.values[0]
+    onsets = linear_onsets(scene, name, L, start, target)
+    modes = lubrication_modes(scene, L)
+    rows = []
+    for value, point in zip(branch.values, branch.points, strict=True):
+        sc = scene_at(scene, name, value)
+        growth = mode_growth(sc, L, modes)
+        rows.append(
+            {
+                name: value,
+                "alpha": alpha_beta(sc.parameters)[0],
+                "stage": point.stage,
+                "amplitude": point.wave.amplitude,
+                "mode_1_amplitude": point.alpha,
+                "speed_m_per_s": point.wave.c,
+                "period_s": point.wave.period_s,
+                "leading_growth_rate_per_s": point.growth,
+                "leading_growth_rate_all_modes_per_s": point.growth_all,
+                "uniform_mode_1_growth_per_s": float(growth[0]),
+                "uniform_stable": bool(growth.max() < 0),
+            }
+        )
+    end = branch.end_value
+    return {
+        "scene": scene.name,
+        "parameter": name,
+        "start": start,
+        "target": target,
+        "length_m": L,
+        "length_over_lambda_lin": L / lam if lam else None,
+        "n": branch.n,
+        "reached_target": branch.reached,
+        "branch_end": end,
+        "branch_end_error": branch.end_error,
+        "branch_end_alpha": None
+        if end is None
+        else alpha_beta(scene_at(scene, name, end).parameters)[0],
+        "end_curvature": branch.end_curvature,
+        "character": character(branch, scene),
+        "folds": branch.folds,
+        "linear_neutral_mode_1": onsets["mode_1"],
+        "linear_neutral_modes": onsets["modes"],
+        "linear_onset_tube": onsets["tube"],
+        "paper_alpha_1": onsets["paper_alpha_1"],
+        "exists_where_uniform_is_stable": any(r["uniform_stable"] for r in rows),
+        "wall_s": branch.wall_s,
+        "note": branch.note,
+        "branch": rows,
+    }
