@@ -14,8 +14,9 @@ What it shows
     move) and the Fig 3 classes (:func:`simulate.runs.analysis.classify_outcome`),
     and ``failed`` for a run that stopped (a radius through zero).  The other
     panels: the median wave size over λ_f, the median max|ε| and the median
-    oscillating flux of the runs that did not decay (white: all decayed).  Over each: the linear boundaries of Fig 1B (grey, from
-    the exact dispersion relation) and the paper's α = 1 and β = 1 + α² (black).
+    oscillating flux of the runs that did not decay (white: all decayed).  Over
+    each: the linear boundaries of Fig 1B (grey, from the exact dispersion
+    relation) and the paper's α = 1 and β = 1 + α² (black).
 
 Runs
     Finite volumes, ``n = 128`` at every point (64 points per λ_f on the
@@ -371,6 +372,107 @@ def run_map(args) -> dict:
 
 
 # ----------------------------------------------------------------------
+# What the map says against the linear theory (docs/figures.md quotes it)
+# ----------------------------------------------------------------------
+#: The Fig 3 classes that are waves (``other`` is not: no class fits it).
+WAVES = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric")
+
+
+def _category(outcome: str) -> str:
+    return "wave" if outcome in WAVES else outcome
+
+
+def summarise(data: dict) -> dict:
+    """The map against the linear theory: the outcomes of the runs by the point's
+    linear kind; per α, the lowest β where waves dominate against Fig 1B's
+    oscillatory boundary and the paper's β = 1 + α²; the wave sizes; the paper's point."""
+    from collections import Counter
+
+    from stability.parameters import Parameters
+    from stability.phase_diagram import alpha_beta, compute
+
+    points = data["points"]
+    out: dict = {"by_linear_kind": {}}
+    for kind in ("none", "stationary", "oscillatory"):
+        runs = [r for p in points if p["kind"] == kind for r in p["runs"]]
+        if not runs:
+            continue
+        cats = Counter(_category(r["pattern"]) for r in runs)
+        out["by_linear_kind"][kind] = {
+            "points": sum(p["kind"] == kind for p in points),
+            "runs": len(runs),
+            "shares": {k: v / len(runs) for k, v in sorted(cats.items())},
+            "outcomes": dict(sorted(Counter(r["pattern"] for r in runs).items())),
+        }
+    # the map's own alpha values (the same linspace), beta every 0.0075
+    lin = compute(n_alpha=data["grid"], n_beta=2000, alpha_range=ALPHA_RANGE, beta_range=BETA_RANGE)
+    columns = []
+    for a in data["alpha"]:
+        col = sorted((p for p in points if p["alpha"] == a), key=lambda p: p["beta"])
+        j = int(np.argmin(np.abs(lin.alpha - a)))
+        osc = np.flatnonzero(lin.region[:, j] == 2)
+        waves = [p["beta"] for p in col if _category(p["dominant"]) == "wave"]
+        still = [p["beta"] for p in col if p["dominant"] == "stationary"]
+        columns.append(
+            {
+                "alpha": a,
+                "linear_oscillatory_from_beta": float(lin.beta[osc[0]]) if osc.size else None,
+                "paper_beta": 1 + a * a if a >= 1 else None,
+                "waves_dominate_from_beta": min(waves) if waves else None,
+                "stationary_dominates_up_to_beta": max(still) if still else None,
+            }
+        )
+    out["columns"] = columns
+    sizes: dict = {}
+    for kind in ("stationary", "oscillatory"):
+        v = np.array(
+            [p["median_wave_size_over_lambda_f"] for p in points if p["kind"] == kind] + [np.nan],
+            dtype=float,
+        )
+        v = v[np.isfinite(v)]
+        per_run = np.array(
+            [
+                r["wave_size_over_lambda_f"]
+                for p in points
+                if p["kind"] == kind
+                for r in p["runs"]
+                if r["wave_size_over_lambda_f"] is not None
+            ]
+            + [np.nan]
+        )
+        per_run = per_run[np.isfinite(per_run)]
+        sizes[kind] = {
+            "points": int(v.size),
+            "median_at_lambda_f": int(np.sum(np.isclose(v, 1.0))),
+            "median_at_2_lambda_f": int(np.sum(np.isclose(v, 2.0))),
+            "runs": int(per_run.size),
+            "run_shares": {
+                label: float(np.mean(np.isclose(per_run, x))) if per_run.size else None
+                for label, x in (("2/3", 2 / 3), ("1", 1.0), ("2", 2.0))
+            },
+        }
+    out["wave_size_over_lambda_f"] = sizes
+    pa, pb = alpha_beta(Parameters())
+    span = (ALPHA_RANGE[1] - ALPHA_RANGE[0], BETA_RANGE[1] - BETA_RANGE[0])
+    near = min(
+        points, key=lambda p: ((p["alpha"] - pa) / span[0]) ** 2 + ((p["beta"] - pb) / span[1]) ** 2
+    )
+    out["nearest_the_paper_point"] = {
+        "alpha": near["alpha"],
+        "beta": near["beta"],
+        "shares": {k: v for k, v in near["shares"].items() if v},
+        "median_wave_size_over_lambda_f": near["median_wave_size_over_lambda_f"],
+        "median_max_abs_eps": near["median_max_abs_eps"],
+    }
+    below = [p for p in points if p["alpha"] < 1 and p["dominant"] == "stationary"]
+    out["stationary_below_alpha_1"] = {
+        "points": len(below),
+        "smallest_alpha": min((p["alpha"] for p in below), default=None),
+    }
+    return out
+
+
+# ----------------------------------------------------------------------
 # The drawing
 # ----------------------------------------------------------------------
 #: A colour per outcome (the dominant one's, shaded by its share).
@@ -387,12 +489,12 @@ COLOURS = {
 }
 
 
-def _overlay(ax, data: dict) -> None:
-    """Fig 1B's linear boundaries (grey) and the paper's lines and point (black)."""
+def _overlay(ax, lin) -> None:
+    """Fig 1B's linear boundaries (grey, from ``lin``, a
+    :class:`stability.phase_diagram.PhaseDiagram`) and the paper's lines and point."""
     from stability.parameters import Parameters
-    from stability.phase_diagram import alpha_beta, compute
+    from stability.phase_diagram import alpha_beta
 
-    lin = compute(n_alpha=200, n_beta=200, alpha_range=ALPHA_RANGE, beta_range=BETA_RANGE)
     ax.contour(lin.alpha, lin.beta, lin.region, levels=[0.5, 1.5], colors="0.35", linewidths=1.2)
     a = np.linspace(max(ALPHA_RANGE[0], 0.0), ALPHA_RANGE[1], 200)
     inside = a >= 1
@@ -418,8 +520,11 @@ def draw(data: dict):
     from matplotlib.colors import LogNorm, to_rgb
     from matplotlib.patches import Patch
 
+    from stability.phase_diagram import compute
+
     g = data["grid"]
     al, be = np.array(data["alpha"]), np.array(data["beta"])
+    lin = compute(n_alpha=200, n_beta=200, alpha_range=ALPHA_RANGE, beta_range=BETA_RANGE)
     fig, axs = plt.subplots(2, 2, figsize=(13, 10.5), constrained_layout=True)
     rgb = np.ones((g, g, 3))
     for idx, p in enumerate(data["points"]):
@@ -439,7 +544,7 @@ def draw(data: dict):
         ),
         interpolation="nearest",
     )
-    _overlay(ax, data)
+    _overlay(ax, lin)
     found = sorted({p["dominant"] for p in data["points"]}, key=list(COLOURS).index)
     handles = [Patch(color=COLOURS[n], label=n) for n in found]
     lines, _ = ax.get_legend_handles_labels()
@@ -464,7 +569,7 @@ def draw(data: dict):
             z = np.where(z > 0, z, np.nan)
         mesh = ax.pcolormesh(al, be, z, shading="nearest", cmap=cmap, norm=norm, rasterized=True)
         fig.colorbar(mesh, ax=ax, label=label)
-        _overlay(ax, data)
+        _overlay(ax, lin)
         ax.set_title(label, fontsize=9)
     t = data["timing"]
     fig.suptitle(
@@ -514,6 +619,9 @@ def main(argv: list[str] | None = None) -> int:
     out = data_path(args.output)
     if args.plot_only:
         data = require_data(out)
+        if "summary" not in data:  # a map written before the summary was kept
+            data["summary"] = summarise(data)
+            write_data(out, data, indent=None)
     else:
         from simulate.runs.store import EnsembleError
         from simulate.scenes.reading import SceneError
@@ -523,6 +631,7 @@ def main(argv: list[str] | None = None) -> int:
         except (EnsembleError, SceneError, OSError) as exc:
             print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
             return 2
+        data["summary"] = summarise(data)
         write_data(out, data, indent=None)
     paths = plot(data, Path(args.output))
     t = data["timing"]

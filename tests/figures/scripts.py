@@ -16,6 +16,7 @@ def load(name: str) -> ModuleType:
     """The script ``figures/<name>.py`` as a module (for its helpers)."""
     spec = importlib.util.spec_from_file_location(f"figure_{name}", FIGURES / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # a script's dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 
