@@ -171,14 +171,14 @@ def classify_features(
     return "other"
 
 
-#: The largest deviation from the uniform state, max |ε - mean ε| over the
+#: The largest deviation from the uniform state, ``max |ε - mean ε|`` over the
 #: second half of the window, below which a run has decayed: a tenth of the scenes' default noise
-#: (0.01) and a fiftieth of the saturated Fig 3 patterns (max |ε| ~ 0.06).  A run
+#: (0.01) and a fiftieth of the saturated Fig 3 patterns (``max |ε|`` ~ 0.06).  A run
 #: near onset that is still growing or decaying slowly above it is classed by
 #: its shape; its ``max_abs_eps`` says how far it got.
 DECAYED = 1e-3
 #: A pattern whose points move by less than this fraction of its deviation (the
-#: time standard deviation of ε, the largest over the tube, over max |ε - mean ε|)
+#: time standard deviation of ε, the largest over the tube, over ``max |ε - mean ε|``)
 #: is stationary; a wave travelling or standing has 1/√2 of it (0.71).
 STATIONARY = 0.05
 
@@ -188,7 +188,7 @@ OUTCOMES = ("decayed", "stationary", *PATTERNS)
 
 def outcome_features(eps: np.ndarray) -> dict:
     """What :func:`classify_outcome` reads besides the Fig 3 features, from the
-    second half of frames ``eps`` ``(n_t, N)``: ``deviation``, max |ε - mean ε|
+    second half of frames ``eps`` ``(n_t, N)``: ``deviation``, ``max |ε - mean ε|``
     there (the mean over the tube at each time), and ``motion``, the time
     standard deviation of ε at each point, the largest over the tube, over
     ``deviation`` (0 if none)."""
