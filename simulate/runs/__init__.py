@@ -1,0 +1,1 @@
+"""Runs: one scene on the engine, batches, ensembles, sweeps, and their storage."""
