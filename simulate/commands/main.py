@@ -37,7 +37,7 @@ __all__ = ["main", "COMMANDS"]
 COMMANDS: dict[str, tuple[str, str]] = {
     "ensemble": ("simulate.runs.ensemble", "many independent runs of one scene (seeds)"),
     "sweep": ("simulate.runs.sweep", "runs over a grid of scene values"),
-    "travelling-wave": ("simulate.commands.travelling", "travelling waves continued in length"),
+    "travelling-wave": ("simulate.commands.travelling", "travelling waves in L or a parameter"),
     "plot": ("simulate.plots.run", "draw a run file or an ensemble/sweep directory"),
 }
 
