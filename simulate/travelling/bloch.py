@@ -194,7 +194,7 @@ def tile(wave, k: int):
     from simulate.travelling.waves import Wave
 
     d = wave.disc
-    big = discretise(d.terms, tiled_grid(d, k), k * d.L)
+    big = discretise(dataclasses.replace(d.problem, grid=tiled_grid(d, k)), k * d.L)
     index = {int(m): i for i, m in enumerate(big.modes)}
     out = np.zeros((2, big.size))
     scale = math.sqrt(k)  # the orthonormal basis of k n points is 1/sqrt(k) smaller

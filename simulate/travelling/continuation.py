@@ -156,7 +156,7 @@ def discretisation(scene, L: float, n: int) -> Discretisation:
     from simulate.runs.runner import build_solver
 
     grid, solver = build_solver(scene, n, method="spectral")
-    return discretise(solver.terms, grid, L)
+    return discretise(solver.problem, L)
 
 
 def _predict(points: list[Point], disc: Discretisation) -> tuple[np.ndarray, float]:

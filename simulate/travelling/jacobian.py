@@ -46,13 +46,16 @@ the neutral modes) is :mod:`simulate.travelling.moving_frame`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
+from simulate.engine.jaxconfig import jax, jnp
 from simulate.engine.terms import Terms
+from simulate.engine.vector_field import Problem
 
 __all__ = [
     "Discretisation",
@@ -73,12 +76,15 @@ _H = 1e-30  # complex step
 
 @dataclass(frozen=True)
 class Discretisation:
-    """The dense operators of one periodic spectral grid at one tube length.
+    """The operators of one periodic spectral grid at one tube length.
 
     Attributes
     ----------
-    terms
-        The model's pointwise terms.
+    problem
+        The engine's :class:`~simulate.engine.vector_field.Problem` of the
+        scene's spectral solver: its grid, its model (effects, coupling: static)
+        and its parameters (traced values, so a new parameter set reuses the
+        compiled programs).  Its length fields are not used.
     n, L
         Grid points and tube length [m].
     modes
@@ -92,12 +98,12 @@ class Discretisation:
         The full orthonormal real Fourier basis ``(n, n)`` (constant, ``cos, sin``
         of modes ``1 .. n/2-1``, Nyquist) and ``d/dz`` in it for unit length
         (``D1 = fourier @ K1 @ fourier.T``).
-    grid
-        The solver's grid (its ``mask`` rule builds the masks of tiled and
-        Bloch problems), or ``None``.
+    space
+        The periodic perturbations as a :class:`Space` (what the compiled
+        tendency and its derivatives act on).
     """
 
-    terms: Terms
+    problem: Problem
     n: int
     L: float
     modes: np.ndarray
@@ -105,7 +111,17 @@ class Discretisation:
     basis: np.ndarray
     fourier: np.ndarray
     K1: np.ndarray
-    grid: object = None
+    space: Space
+
+    @property
+    def terms(self) -> Terms:
+        """The model's pointwise terms (numpy-capable: the parameters are floats)."""
+        return self.problem.terms()
+
+    @property
+    def grid(self):
+        """The solver's grid (its ``mask`` rule builds the masks of tiled and Bloch problems)."""
+        return self.problem.grid
 
     @property
     def D(self) -> np.ndarray:
@@ -134,8 +150,13 @@ def basis_modes(modes: np.ndarray) -> np.ndarray:
     return np.concatenate([[0], np.repeat(np.asarray(modes[1:]), 2)]).astype(float)
 
 
-def discretise(terms: Terms, grid, L: float) -> Discretisation:
-    """The dense operators of ``grid`` (a periodic ``SpectralGrid``) at length ``L``."""
+def discretise(problem: Problem, L: float) -> Discretisation:
+    """The operators of ``problem.grid`` (a periodic ``SpectralGrid``) at length ``L``.
+
+    ``problem`` is the scene's spectral solver's (``build_solver(scene, n,
+    method="spectral")[1].problem``).
+    """
+    grid = problem.grid
     n = grid.n
     keep = grid.mask(np.array([L]))[0]
     modes = np.flatnonzero(keep)
@@ -150,7 +171,8 @@ def discretise(terms: Terms, grid, L: float) -> Discretisation:
     fourier = np.concatenate([fourier, nyquist], axis=1)
     K1 = np.pad(K1, ((0, 1), (0, 1)))
     basis, _ = _real_fourier(n, modes)
-    return Discretisation(terms, n, float(L), modes, D1, basis, fourier, K1, grid)
+    space = cell_space(grid, L)
+    return Discretisation(problem, n, float(L), modes, D1, basis, fourier, K1, space)
 
 
 def _real_fourier(n: int, modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -372,3 +394,244 @@ def transfer(coeffs: np.ndarray, old: Discretisation, new: Discretisation) -> np
             i = index[int(m)]
             out[:, 1 + 2 * j : 3 + 2 * j] = amp[:, 2 * i - 1 : 2 * i + 1]
     return out / _physical(new)
+
+
+# -- the compiled tendency and its derivatives by automatic differentiation -----------
+
+
+@dataclass(frozen=True)
+class Space:
+    r"""The grid functions of one cell of ``n`` points that a tendency or its
+    derivative acts on: periodic ones, or the Bloch functions
+    :math:`f(z+\ell)=e^{i\theta}f(z)` of a state of period :math:`\ell`.
+
+    A function of the space is ``ramp`` times a periodic one whose discrete
+    Fourier coefficient ``r`` (``numpy.fft`` order) is a mode ``m_r`` of the
+    tube; ``kappa`` is its wavenumber for unit cell length (0 for the grid's
+    Nyquist mode, which has no derivative) and ``keep`` (0 or 1) says whether
+    the solver keeps it.  ``bloch`` (static) is whether ``ramp`` is not 1.
+    """
+
+    ramp: object
+    kappa: object
+    keep: object
+    bloch: bool = False
+
+
+Space = jax.tree_util.register_dataclass(
+    Space, data_fields=["ramp", "kappa", "keep"], meta_fields=["bloch"]
+)
+
+
+def bloch_modes(n: int, k: int, j: int) -> np.ndarray:
+    """The mode ``m_r`` of the tube of ``k`` cells (``k n`` points) carried by the
+    Fourier coefficient ``r`` of the Bloch class ``j``: ``m_r = k r + j``, taken in
+    ``[-k n / 2, k n / 2)`` as on the tiled grid."""
+    N = k * n
+    return (k * np.arange(n) + j + N // 2) % N - N // 2
+
+
+def cell_space(grid, L: float, k: int = 1, j: int = 0) -> Space:
+    """The Bloch class ``j`` of ``k`` (periodic: ``k = 1, j = 0``) of the
+    perturbations of period ``k L`` of a state of period ``L`` on ``grid``: the
+    modes ``m = j (mod k)`` of the ``k``-tiled grid, kept as that grid keeps them."""
+    n, N = grid.n, k * grid.n
+    m = bloch_modes(n, k, j)
+    tiled = dataclasses.replace(grid, n=N)
+    keep = tiled.mask(np.array([k * L]))[0][np.abs(m)]
+    kappa = np.where(m == -N // 2, 0.0, 2 * math.pi * m / k)
+    ramp = np.exp(2j * math.pi * j * np.arange(n) / N)
+    return Space(jnp.asarray(ramp), jnp.asarray(kappa), jnp.asarray(keep, float), j % k != 0)
+
+
+def _coefficients(space: Space, f):
+    """The Fourier coefficients of ``f / ramp`` (last axis)."""
+    return jnp.fft.fft(f * jnp.conj(space.ramp) if space.bloch else f)
+
+
+def _field(space: Space, f_hat, real: bool):
+    """The grid function of the coefficients ``f_hat``; its real part for real data."""
+    f = jnp.fft.ifft(f_hat)
+    if space.bloch:
+        f = f * space.ramp
+    return f.real if real else f
+
+
+def _apply(kind: str, space: Space, f):
+    """``d/dz`` (unit length) or the solver's projection of ``f`` in ``space``."""
+    f_hat = _coefficients(space, f)
+    f_hat = 1j * space.kappa * f_hat if kind == "derivative" else space.keep * f_hat
+    return _field(space, f_hat, not jnp.iscomplexobj(f))
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _linear(kind: str, state: Space, tangent: Space, f):
+    r""":func:`_apply` of the state's space, whose derivative is that of ``tangent``.
+
+    With ``tangent = state`` this is plain automatic differentiation of a
+    linear map.  A Bloch ``tangent`` turns the Jacobian into the Bloch block:
+    on :math:`\delta y(z+\ell)=e^{i\theta}\delta y(z)` every linear operator
+    of the tendency acts through its shifted wavenumbers, every pointwise
+    factor is the state's.
+    """
+    return _apply(kind, state, f)
+
+
+@_linear.defjvp
+def _linear_jvp(kind, primals, tangents):
+    state, tangent, f = primals
+    return _apply(kind, state, f), _apply(kind, tangent, tangents[2])
+
+
+def _operator(space: Space, c, m):
+    r"""The elliptic operator :math:`c-\partial_z m\,\partial_z` (unit length) on
+    the Fourier coefficients of ``space``: :math:`\hat C+\kappa\hat M\kappa` with
+    :math:`\hat C_{rs}=\hat c_{r-s}/n` (the product with ``c`` on the grid is the
+    cyclic convolution of the coefficients, the ramp cancels), Hermitian.
+
+    Formed on the coefficients, the mean mode (stress ~30 Pa) never meets the
+    derivative terms (``kappa[0] = 0``): formed on the grid, their round-off
+    (entries ~1e3 per s) times that mean would put a floor of ~1e-10 on the
+    tendencies.
+    """
+    n = c.shape[-1]
+    lag = (np.arange(n)[:, None] - np.arange(n)[None, :]) % n
+    c_hat = jnp.fft.fft(jnp.real(c)) / n
+    m_hat = jnp.fft.fft(jnp.real(m)) / n
+    return c_hat[lag] + space.kappa[:, None] * m_hat[lag] * space.kappa[None, :]
+
+
+def _solve_stress(space: Space, c, m, b):
+    """``(sigma, d sigma / dz)`` (unit length) with ``c sigma - (m sigma')' = b``,
+    by Cholesky: the tendency is exact for the discrete equations."""
+    factor = jax.scipy.linalg.cho_factor(_operator(space, c, m))
+    s_hat = jax.scipy.linalg.cho_solve(factor, _coefficients(space, b))
+    real = not jnp.iscomplexobj(b)
+    return _field(space, s_hat, real), _field(space, 1j * space.kappa * s_hat, real)
+
+
+@jax.custom_jvp
+def _stress_slope(state: Space, tangent: Space, c, m, b):
+    r"""``d sigma / dz`` (unit length) of the elliptic solve :math:`\mathcal L\sigma=b`,
+    :math:`\mathcal L=c-\partial_z m\,\partial_z`, whose derivative is the
+    implicit one in ``tangent``,
+    :math:`\delta\sigma=\mathcal L^{-1}\big(\delta b-\delta c\,\sigma
+    +\partial_z(\delta m\,\partial_z\sigma)\big)` (only a linear solve: the
+    derivative of the Cholesky factor is never formed)."""
+    return _solve_stress(state, c, m, b)[1]
+
+
+@_stress_slope.defjvp
+def _stress_slope_jvp(primals, tangents):
+    state, tangent, c, m, b = primals
+    _, _, dc, dm, db = tangents
+    sigma, s_z = _solve_stress(state, c, m, b)
+    rhs = _coefficients(tangent, db - dc * sigma)
+    rhs = rhs + 1j * tangent.kappa * _coefficients(tangent, dm * s_z)
+    factor = jax.scipy.linalg.cho_factor(_operator(tangent, c, m))
+    ds_hat = jax.scipy.linalg.cho_solve(factor, rhs)
+    return s_z, _field(tangent, 1j * tangent.kappa * ds_hat, not jnp.iscomplexobj(db))
+
+
+def _tendency(T: Terms, Y, L, state: Space, tangent: Space):
+    """``(dY/dt, q)`` of the state ``Y = (A, g)`` ``(2, n)`` of a tube of length ``L``
+    (the equations of :mod:`simulate.engine.terms`, in ``jax.numpy``)."""
+    A, g = Y[0], Y[1]
+    eps = jnp.sqrt(A) - 1
+    P, m, c = T.stress(eps, g), T.mobility(eps), T.viscous(eps)
+    q = -m * _stress_slope(state, tangent, c, m / L**2, c * P) / L
+
+    def dz(f):
+        return _linear("derivative", state, tangent, f) / L
+
+    dA = -dz(q)
+    dg = T.reaction(eps, g)
+    F = None
+    if T.advects:
+        F = (g / A) * q
+    if T.dispersivity is not None:
+        dispersive = T.dispersivity(q * q / A) * A * dz(g / A)
+        F = -dispersive if F is None else F - dispersive
+    if F is not None:
+        dg = dg - dz(F)
+    return _linear("project", state, tangent, jnp.stack([dA, dg])), q
+
+
+@jax.jit
+def _evaluate(problem: Problem, space: Space, Y, L):
+    return _tendency(problem.terms(), Y, L, space, space)
+
+
+@jax.jit
+def _directional(problem: Problem, state: Space, tangent: Space, Y, L, V, dL):
+    """The derivatives of the tendency along the directions ``(V[i], dL[i])`` in ``(Y, L)``."""
+    T = problem.terms()
+
+    def f(y, length):
+        return _tendency(T, y, length, state, tangent)[0]
+
+    return jax.vmap(lambda v, dl: jax.jvp(f, (Y, L), (v, dl))[1])(V, dL)
+
+
+def _width(disc: Discretisation) -> int:
+    """Directions per field of a compiled linearisation: the most coefficients a
+    periodic or Bloch space of this grid can keep, so the program depends on
+    ``n`` alone (the cut-off moves the count with ``L``)."""
+    return 2 * int(disc.grid.mask(np.array([np.inf]))[0].sum())
+
+
+def autodiff_tendency(disc: Discretisation, Y: np.ndarray, L: float | None = None) -> np.ndarray:
+    """``dY/dt`` of the state ``Y = (A, g)`` ``(2, n)`` (``L`` defaults to ``disc.L``), compiled."""
+    F, _ = _evaluate(disc.problem, disc.space, jnp.asarray(Y, float), disc.L if L is None else L)
+    return np.asarray(F)
+
+
+def linearise(
+    disc: Discretisation, Y: np.ndarray, basis: np.ndarray | None = None, space: Space | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The Jacobian of the tendency at the real state ``Y`` ``(2, n)`` on ``basis``
+    and its derivative in ``L``, by forward-mode automatic differentiation.
+
+    Parameters
+    ----------
+    basis
+        Orthonormal columns ``(n, K)`` of the perturbations (default: the kept
+        real Fourier basis ``disc.basis``; the identity gives the Jacobian on
+        the grid values).
+    space
+        The space of the perturbations (default: periodic, ``disc.space``); a
+        Bloch space (:func:`cell_space`) gives the Bloch block of the tiled state.
+
+    Returns
+    -------
+    M, dL
+        ``M = B^H J B`` ``(2K, 2K)``, rows and columns ``(A, g)`` by basis
+        column; ``dL = B^H dF/dL`` ``(2K,)`` at fixed kept modes (``None`` for
+        a Bloch space).
+    """
+    B = disc.basis if basis is None else basis
+    sp = disc.space if space is None else space
+    n, K = B.shape
+    w = max(K, _width(disc))
+    dtype = complex if sp.bloch else float
+    V = np.zeros((2 * w + 1, 2, n), dtype)
+    V[:K, 0] = B.T
+    V[w : w + K, 1] = B.T
+    dL = np.zeros(2 * w + 1)
+    if not sp.bloch:
+        dL[-1] = 1.0
+    out = _directional(
+        disc.problem, disc.space, sp, jnp.asarray(Y, dtype), disc.L, jnp.asarray(V), jnp.asarray(dL)
+    )
+    out = np.asarray(out)
+    BH = B.conj().T
+    cols = np.concatenate([out[:K], out[w : w + K]]) @ BH.T  # (2K, 2, K): column, field, row
+    M = cols.reshape(2 * K, 2 * K).T
+    return M, (None if sp.bloch else (out[-1] @ BH.T).ravel())
+
+
+def autodiff_jacobian(disc: Discretisation, Y: np.ndarray, space: Space | None = None):
+    """The Jacobian ``d tendency / dY`` on the grid values ``(2n, 2n)`` (rows and
+    columns ``A_0..A_{n-1}, g_0..g_{n-1}``) and ``d tendency / dL`` ``(2, n)``."""
+    M, dL = linearise(disc, Y, np.eye(disc.n), space)
+    return M, (None if dL is None else dL.reshape(2, disc.n))

@@ -291,7 +291,7 @@ def start_from_simulation(
     from simulate.runs.runner import build_solver
 
     grid, solver = build_solver(scene, n, method="spectral")
-    disc = discretise(solver.terms, grid, L)
+    disc = discretise(solver.problem, L)
     mode, _ = linear_travelling_mode(disc, 1, direction)
     Y0 = disc.projector @ (1.0 + 2 * amplitude * mode).T
     period = scene.period_s or 100.0
