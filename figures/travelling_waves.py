@@ -58,7 +58,7 @@ def compute(lengths: str, points_per_lambda: int, path: Path, *extra: str) -> di
     import contextlib
     import io
 
-    from simulate.travelling.waves import configure, main
+    from simulate.commands.travelling import configure, main
 
     parser = argparse.ArgumentParser()
     configure(parser)
