@@ -19,9 +19,11 @@ diagonal in the modes :math:`m`, so each class is a problem on one cell of
 :math:`\Phi_{ir}=e^{2\pi i m_r i/(kn)}/\sqrt n` of the cell's values
 (:math:`m_r\equiv kr+j`, taken in :math:`[-kn/2,kn/2)` as on the tiled grid),
 the derivative :math:`\operatorname{diag}(2\pi i m_r/L)` (none at the tiled
-Nyquist mode), the elliptic operator
-:math:`\Phi^H c\,\Phi+K^H\Phi^H m\,\Phi K` (Hermitian) and the tiled grid's
-mask of :math:`m_r`.  The spectrum of the k-wave state is the union of the k
+Nyquist mode) and the tiled grid's mask of :math:`m_r`.  The block itself is
+automatic differentiation of the one tendency with these operators in the
+tangent (:class:`simulate.travelling.jacobian.Space`,
+:func:`simulate.travelling.jacobian.linearise`): no Bloch chain rule is
+written by hand.  The spectrum of the k-wave state is the union of the k
 block spectra, exactly (:func:`bloch_spectrum`); the block :math:`j=0` is the
 one-wave problem with its two neutral modes, removed as in
 :mod:`simulate.travelling.moving_frame`; blocks :math:`j` and :math:`k-j` are complex
@@ -37,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulate.travelling.jacobian import Discretisation, Operators, discretise
+from simulate.travelling.jacobian import Discretisation, Space, discretise, padded_space
 from simulate.travelling.moving_frame import (
     Stability,
     eigen,
@@ -46,7 +48,15 @@ from simulate.travelling.moving_frame import (
     spectrum,
 )
 
-__all__ = ["BlochSpace", "bloch_space", "block_spectrum", "bloch_spectrum", "tile", "tiled_grid"]
+__all__ = [
+    "BlochSpace",
+    "bloch_modes",
+    "bloch_space",
+    "block_spectrum",
+    "bloch_spectrum",
+    "tile",
+    "tiled_grid",
+]
 
 
 @dataclass(frozen=True)
@@ -56,13 +66,14 @@ class BlochSpace:
 
     ``modes`` the kept mode numbers of ``L = k l`` (signed), ``wavenumbers``
     theirs [1/m], ``basis`` ``(n, K)`` the cell values of those modes
-    (orthonormal), ``derivative`` ``d/dz`` on them, ``operators`` the full
-    cell operators for :func:`simulate.travelling.jacobian.jacobian`.
+    (orthonormal), ``derivative`` ``d/dz`` on them, ``operators`` the
+    :class:`simulate.travelling.jacobian.Space` the linearisation's tangent
+    lives in (:func:`simulate.travelling.jacobian.linearise`).
     """
 
     k: int
     j: int
-    operators: Operators
+    operators: Space
     basis: np.ndarray
     derivative: np.ndarray
     modes: np.ndarray
@@ -80,20 +91,27 @@ def tiled_grid(disc: Discretisation, k: int):
     return dataclasses.replace(disc.grid, n=k * disc.n)
 
 
+def bloch_modes(n: int, k: int, j: int) -> np.ndarray:
+    """The mode ``m_r`` of the tube of ``k`` cells (``k n`` points) carried by
+    column ``r`` of the Bloch class ``j``: ``m_r = k r + j``, taken in
+    ``[-k n / 2, k n / 2)`` as on the tiled grid."""
+    N = k * n
+    return (k * np.arange(n) + j + N // 2) % N - N // 2
+
+
 def bloch_space(disc: Discretisation, k: int, j: int) -> BlochSpace:
     """The Bloch class ``j`` of ``k`` (``0 <= j < k``) for states of ``disc``."""
     if not (k >= 1 and 0 <= j < k):
         raise ValueError(f"need k >= 1 and 0 <= j < k, got k = {k}, j = {j}")
     n, N, L = disc.n, k * disc.n, k * disc.L
-    m = (k * np.arange(n) + j + N // 2) % N - N // 2  # the tiled grid's range
-    i = np.arange(n)
-    Phi = np.exp(2j * math.pi * np.outer(i, m) / N) / math.sqrt(n)
+    m = bloch_modes(n, k, j)
+    Phi = np.exp(2j * math.pi * np.outer(np.arange(n), m) / N) / math.sqrt(n)
     kappa = 2 * math.pi * m / L
     ik = 1j * np.where(m == -N // 2, 0.0, kappa)  # the Nyquist mode has no derivative
     keep = tiled_grid(disc, k).mask(np.array([L]))[0][np.abs(m)]
-    B = Phi[:, keep]
-    ops = Operators(Phi, np.diag(ik), (Phi * ik[None, :]) @ Phi.conj().T, B @ B.conj().T, True)
-    return BlochSpace(k, j, ops, B, np.diag(ik[keep]), m[keep], kappa[keep])
+    # d/dz is diagonal in Phi; the Space's derivative is for unit cell length
+    space = padded_space(Phi, np.arange(n), ik * disc.L, keep)
+    return BlochSpace(k, j, space, Phi[:, keep], np.diag(ik[keep]), m[keep], kappa[keep])
 
 
 def block_spectrum(

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulate.travelling.jacobian import Discretisation, jacobian
+from simulate.travelling.jacobian import Discretisation, linearise
 
 __all__ = [
     "moving_frame_jacobian",
@@ -49,22 +49,19 @@ def moving_frame_jacobian(
 ) -> np.ndarray:
     """``J + c D`` on the kept coefficients ``(A, g)`` of a state, ``(2K, 2K)``.
 
-    ``space`` (default: periodic perturbations) has ``operators``
-    (:class:`simulate.travelling.jacobian.Operators`), ``basis`` ``(n, K)`` (orthonormal
-    kept columns) and ``derivative`` (``d/dz`` on them); a
+    ``space`` (default: periodic perturbations) has ``operators`` (a
+    :class:`simulate.travelling.jacobian.Space`), ``basis`` ``(n, K)``
+    (orthonormal kept columns) and ``derivative`` (``d/dz`` on them); a
     :class:`simulate.travelling.bloch.BlochSpace` gives the Bloch block.
     """
-    n = disc.n
+    Y = coeffs @ disc.basis.T
     if space is None:
-        B, Dc, J = disc.basis, disc.coefficient_derivative(), jacobian(disc, coeffs @ disc.basis.T)
+        J, _ = linearise(disc, Y)
+        Dc = disc.coefficient_derivative()
     else:
-        B, Dc = space.basis, space.derivative
-        J = jacobian(disc, coeffs @ disc.basis.T, space.operators)
-    BH = B.conj().T
-    top = np.block(
-        [[BH @ J[:n, :n] @ B, BH @ J[:n, n:] @ B], [BH @ J[n:, :n] @ B, BH @ J[n:, n:] @ B]]
-    )
-    return top + c * np.kron(np.eye(2), Dc)
+        J, _ = linearise(disc, Y, space.operators)
+        Dc = space.derivative
+    return J + c * np.kron(np.eye(2), Dc)
 
 
 @dataclass(frozen=True)
@@ -231,17 +228,19 @@ def linear_travelling_mode(
     """The linear eigenmode ``(A, g)`` ``(2, n)`` of mode ``m`` of the uniform
     state that travels towards ``+z`` (``direction = 1``) or ``-z``, with its
     eigenvalue ``s``; ``A`` has unit cosine amplitude at ``z = 0``."""
-    n = disc.n
-    J = jacobian(disc, np.ones((2, n)))
-    e = np.exp(2j * math.pi * m * np.arange(n) / n)
-    M = np.array(
-        [
-            [np.vdot(e, J[i * n : (i + 1) * n, j * n : (j + 1) * n] @ e) / n for j in range(2)]
-            for i in range(2)
-        ]
-    )
+    n, K = disc.n, disc.size
+    kept = list(disc.modes)
+    if m not in kept or m == 0:
+        raise ValueError(f"mode {m} is not a kept wave mode of this grid")
+    i = kept.index(m)
+    J, _ = linearise(disc, np.ones((2, n)))
+    cs = np.array([2 * i - 1, 2 * i])  # the orthonormal cos, sin of mode m in disc.basis
+    R = J[np.concatenate([cs, K + cs])][:, np.concatenate([cs, K + cs])].reshape(2, 2, 2, 2)
+    # R: (field, cos|sin) x (field, cos|sin); e^{i k z} / sqrt(n) = (cos + i sin) / sqrt(2)
+    M = 0.5 * (R[:, 0, :, 0] + R[:, 1, :, 1] + 1j * (R[:, 0, :, 1] - R[:, 1, :, 0]))
     s, v = np.linalg.eig(M)
     # e^{i k z + s t} moves towards +z when Im s < 0
     i = int(np.argmin(direction * s.imag))
     v = v[:, i] / v[0, i]
+    e = np.exp(2j * math.pi * m * np.arange(n) / n)
     return np.real(v[:, None] * e[None, :]), complex(s[i])

@@ -15,7 +15,8 @@ of the :math:`A` equation vanishes identically and :math:`\mu` comes out
 zero), :math:`u_{ref}=DY_{ref}` the translation mode of a reference wave (the
 phase condition).  The unknowns are the real Fourier coefficients of
 :math:`A` and :math:`g`, the speed through :math:`\tilde c=c/L` and :math:`\mu`;
-Newton's method uses the exact Jacobian of :func:`simulate.travelling.jacobian.jacobian`.
+Newton's method uses the exact Jacobian and :math:`\partial F/\partial L` of
+:func:`simulate.travelling.jacobian.linearise` (forward-mode autodiff of the tendency).
 With ``amplitude`` given instead, the length is the unknown and the phase is
 pinned by :math:`\operatorname{Im}\hat A_1=0`, :math:`\operatorname{Re}\hat A_1=`
 amplitude (the wave's cosine amplitude of mode 1), which follows the branch to
@@ -44,8 +45,7 @@ from simulate.travelling.jacobian import (
     discretise,
     discretise_like,
     flux,
-    jacobian,
-    length_derivative,
+    linearise,
     tendency,
     transfer,
 )
@@ -123,7 +123,7 @@ class Wave:
 
     def residual(self) -> float:
         """``max |F(Y) + c dY/dz|`` relative to ``max |c dY/dz|``."""
-        adv = self.c * (self.disc.D @ self.Y.T).T
+        adv = self.c * (self.coeffs @ self.disc.coefficient_derivative().T) @ self.disc.basis.T
         return float(np.abs(tendency(self.disc, self.Y) + adv).max() / np.abs(adv).max())
 
 
@@ -217,15 +217,11 @@ def newton(
         a, ct, mu, L = unpack(x)
         Y = a @ disc.basis.T
         d = disc if not free else discretise_like(disc, L)
-        J = jacobian(d, Y)
-        B = disc.basis
-        top = np.block(
-            [[B.T @ J[:n, :n] @ B, B.T @ J[:n, n:] @ B], [B.T @ J[n:, :n] @ B, B.T @ J[n:, n:] @ B]]
-        )
+        top, dF_dL = linearise(d, Y)  # on the kept coefficients, by autodiff
         top += np.kron(np.eye(2), D1c) * ct
         cols = [(D1c @ a.T).T.ravel(), np.eye(2 * K)[0]]
         if free:
-            cols.append((B.T @ length_derivative(d, Y).T).T.ravel())
+            cols.append(dF_dL)
         M = np.zeros((x.size, x.size))
         M[: 2 * K, : 2 * K] = top
         for j, col in enumerate(cols):
@@ -255,7 +251,7 @@ def newton(
 
 
 def stability(wave: Wave, **options) -> Stability:
-    """:func:`simulate.travelling.jacobian.spectrum` of ``wave`` (options passed on)."""
+    """:func:`simulate.travelling.moving_frame.spectrum` of ``wave`` (options passed on)."""
     return spectrum(wave.disc, wave.coeffs, wave.c, **options)
 
 

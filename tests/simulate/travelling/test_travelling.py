@@ -1,4 +1,6 @@
-"""Travelling waves: the exact Jacobian, Newton, the neutral modes, the branch end, the CLI.
+"""Travelling waves: Newton, the neutral modes, the branch end, the CLI.
+
+The tendency and its autodiff derivatives are ``test_autodiff.py``.
 
 The wave of most tests is the one-wave solution at L = λ_lin on 64 points,
 found by Newton from a 20-period run of the scene's solver.
@@ -24,12 +26,6 @@ from simulate.travelling.continuation import (
     discretisation,
     linear_neutral_length,
 )
-from simulate.travelling.jacobian import (
-    complex_step_jacobian,
-    jacobian,
-    length_derivative,
-    tendency,
-)
 from simulate.travelling.moving_frame import linear_travelling_mode, moving_frame_jacobian
 from simulate.travelling.waves import Wave, newton, shift, stability, start_from_simulation
 
@@ -47,45 +43,6 @@ def start() -> Wave:
 @pytest.fixture(scope="module")
 def wave(start) -> Wave:
     return newton(start.disc, start.coeffs, start.c)
-
-
-def smooth_state(disc):
-    x = 2 * np.pi * np.arange(disc.n) / disc.n
-    eps = 0.06 * np.sin(x) + 0.03 * np.cos(2 * x + 1.0)
-    g = (1 + eps) ** 2 * (1 + 0.1 * np.cos(x + 0.3))
-    return (disc.projector @ np.stack([(1 + eps) ** 2, g]).T).T
-
-
-def test_dense_tendency_is_the_solvers_right_hand_side():
-    _, rhs = build_solver(SCENE, 48)
-    rhs = rhs.with_grid(rtol=1e-14)
-    disc = discretisation(SCENE, LAM, 48)
-    Y = smooth_state(disc)
-    F = tendency(disc, Y)
-    F_solver = rhs(np.zeros(1), Y[None], np.array([[LAM]]))[0]
-    # the solver's iterative solve applies the elliptic operator on the grid, whose round-off
-    # (entries ~1e3 times a mean stress of 30 Pa) leaves a ~1e-10 floor
-    assert np.abs(F - F_solver).max() < 1e-9 * np.abs(F).max()
-
-
-def test_exact_jacobian_equals_complex_step_and_finite_differences():
-    disc = discretisation(SCENE, LAM, 48)
-    Y = smooth_state(disc)
-    J = jacobian(disc, Y)
-    assert np.abs(J - complex_step_jacobian(disc, Y)).max() < 1e-13 * np.abs(J).max()
-    h = 1e-5  # central differences: truncation ~h^2, round-off ~1e-14/h
-    J_fd = np.empty_like(J)
-    for j in range(Y.size):
-        e = np.zeros(Y.size)
-        e[j] = h
-        e = e.reshape(Y.shape)
-        J_fd[:, j] = (tendency(disc, Y + e) - tendency(disc, Y - e)).ravel() / (2 * h)
-    assert np.linalg.norm(J - J_fd) < 1e-8 * np.linalg.norm(J)
-    dL = length_derivative(disc, Y)
-    hL = 1e-4 * LAM
-    up, down = (discretisation(SCENE, LAM + s * hL, 48) for s in (1, -1))
-    fd = (tendency(up, Y) - tendency(down, Y)) / (2 * hL)
-    assert np.abs(dL - fd).max() < 1e-7 * np.abs(dL).max()
 
 
 def test_newton_converges_quadratically(start, wave):
