@@ -105,7 +105,8 @@ def bloch_space(disc: Discretisation, k: int, j: int) -> BlochSpace:
         raise ValueError(f"need k >= 1 and 0 <= j < k, got k = {k}, j = {j}")
     n, N, L = disc.n, k * disc.n, k * disc.L
     m = bloch_modes(n, k, j)
-    Phi = np.exp(2j * math.pi * np.outer(np.arange(n), m) / N) / math.sqrt(n)
+    phase = np.outer(np.arange(n), m) % N / N  # reduced exactly: see jacobian._real_fourier
+    Phi = np.exp(2j * math.pi * phase) / math.sqrt(n)
     kappa = 2 * math.pi * m / L
     ik = 1j * np.where(m == -N // 2, 0.0, kappa)  # the Nyquist mode has no derivative
     keep = tiled_grid(disc, k).mask(np.array([L]))[0][np.abs(m)]

@@ -173,13 +173,15 @@ def discretise(problem: Problem, L: float) -> Discretisation:
 def _real_fourier(n: int, modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal ``[1, cos, sin, ...]`` of ``modes`` (``0`` first) on ``n`` points,
     and ``d/dz`` on those coefficients for unit length."""
-    x = np.arange(n) / n
     cols = [np.full(n, 1 / math.sqrt(n))]
     K1 = np.zeros((2 * len(modes) - 1,) * 2)
     for j, m in enumerate(modes[1:]):
+        # the phase m i / n reduced exactly to [0, 1): cos(2 pi m i / n) computed
+        # from its unreduced argument (up to ~n) is off by ~n x 1e-16
+        x = (int(m) * np.arange(n)) % n / n
         cols += [
-            math.sqrt(2 / n) * np.cos(2 * math.pi * m * x),
-            math.sqrt(2 / n) * np.sin(2 * math.pi * m * x),
+            math.sqrt(2 / n) * np.cos(2 * math.pi * x),
+            math.sqrt(2 / n) * np.sin(2 * math.pi * x),
         ]
         K1[2 + 2 * j, 1 + 2 * j] = -2 * math.pi * m  # d/dz cos = -k sin
         K1[1 + 2 * j, 2 + 2 * j] = 2 * math.pi * m  # d/dz sin = k cos
@@ -273,7 +275,7 @@ def periodic_space(grid, L: float) -> Space:
     basis, ``d/dz`` exchanging ``cos m`` and ``sin m``, the kept modes."""
     n = grid.n
     Phi, K1 = _real_fourier(n, np.arange(n // 2))
-    nyquist = np.cos(math.pi * np.arange(n))[:, None] / math.sqrt(n)
+    nyquist = (-1.0) ** np.arange(n)[:, None] / math.sqrt(n)
     kperm = np.arange(n)
     kperm[1:-1] += np.tile([1, -1], n // 2 - 1)  # cos m <-> sin m
     kscale = np.zeros(n)
