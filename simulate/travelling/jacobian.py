@@ -41,21 +41,28 @@ complex tangents), not on the ``k n`` of the tiled state
 tiled state's Jacobian and its spectrum against the dense tiled one).
 
 **Why not the engine's vector field.**  :func:`simulate.engine.vector_field.tendencies`
-is the same model, but its ``rfft`` operators take real fields only (no Bloch
-shift) and its iterative stress solve leaves ~1e-12 on the tendency, next to
-Newton's tolerance of 1e-11; ``tests/simulate/travelling/test_autodiff.py``
-checks the two right-hand sides against each other.
+is the same model (the two agree to ~2e-14 of max ``|F|`` with its stress solve
+at rtol 1e-14: ``tests/simulate/travelling/test_autodiff.py``), but its
+``rfft`` operators take real fields only (no Bloch shift), and FFTs fix a
+compiled program to the grid size.
 
 **Compilation.**  The operators are dense matrices passed as traced arrays
 (:class:`Space`), padded from ``n`` points to a ladder of sizes
 (:func:`padded_size`, steps of 1.25): a continuation meets a new ``n`` at
-almost every point, and a program per ``n`` (as FFTs would need) cost more in
-compilation than the whole computation.  So there is one program per padded
+almost every point, and a program per ``n`` (as FFTs need) cost more in
+compilation than the whole computation (1 -> 3 lambda_lin at 64 points per
+lambda_lin: 16 s cold, 5 s from the disk cache, against 0.6 s for the numpy
+code before).  So there is one program per padded
 size, per model (effects and coupling, static in the
 :class:`~simulate.engine.vector_field.Problem`) and per kind (tendency,
 periodic or Bloch linearisation, whose number of directions is padded too);
 parameters and lengths are traced values, and compiled programs are cached on
 disk (:mod:`simulate.engine.jaxconfig`).
+
+**Accuracy.**  Against a 30-digit evaluation of the same discrete tendency
+(mpmath, a smooth state) it is exact to 1e-14 (64 points) and 5.4e-14 (256
+points) of max ``|F|``; the numpy version it replaced reached 3.3e-14 and
+6.4e-13 (its Fourier basis from unreduced phases, :func:`_real_fourier`).
 
 The moving frame (:math:`J+cD`, its spectrum without the neutral modes) is
 :mod:`simulate.travelling.moving_frame`.

@@ -13,14 +13,23 @@ that they share the machine's load:
 * ``spectrum``: the moving-frame spectrum of that wave (a Jacobian and dense
   eigenvalues), median of three;
 * ``continuation``: ``continue_branch`` from λ_lin to 3 λ_lin at 64 points per
-  λ_lin (a new grid size at almost every point), in a fresh process.
+  λ_lin (a new grid size at almost every point), in a fresh process;
+  ``long``: the same to 7 λ_lin (up to 448 points, through the loss of
+  stability at 6.25 λ_lin and its two bisections);
+* ``bloch``: at the wave of 4 λ_lin on 256 points (the state of
+  ``bench_eigen.py``), one Bloch block (``j = 1``) of the k-wave state formed
+  (``moving_frame_jacobian`` with a ``BlochSpace``), and the whole k-wave
+  spectrum by Bloch blocks (``bloch_spectrum``, dense), for k = 2, 3, 6;
+  first call and median of three more.
 
 Each is repeated ``--repeat`` times (fresh processes) and the medians are
-printed, with the compilation cache on (``warm``: the new code loads its
-compiled programs from disk after the first process) and off (``cold``:
-``ACTIVE_TUBE_XLA_CACHE=off``, every program compiled).  Command::
+printed, with the compilation cache on (``warm``: one untimed process first,
+so the new code loads its compiled programs from disk) and, with ``--cold``,
+off (``ACTIVE_TUBE_XLA_CACHE=off``: every program compiled in each process).
+Command::
 
-    OPENBLAS_NUM_THREADS=1 nice -n 10 python tests/benchmarks/bench_travelling.py [--before 4639261]
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python tests/benchmarks/bench_travelling.py \
+        [--cold] [--before 4639261] [--tasks newton,continuation,long,bloch]
 
 ``--before`` is a commit of this repository (default: the one before the
 autodiff Jacobians), unpacked by ``git archive`` into a temporary directory.
@@ -45,7 +54,9 @@ ROOT = Path(__file__).resolve().parents[2]
 def child(task: str) -> dict:
     """Run one task in this process (the code tree is the one on ``sys.path``)."""
     from simulate.scenes.reading import load_scene
+    from simulate.travelling.bloch import bloch_space, bloch_spectrum
     from simulate.travelling.continuation import Options, continue_branch
+    from simulate.travelling.moving_frame import moving_frame_jacobian
     from simulate.travelling.waves import newton, stability, start_from_simulation
 
     scene = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
@@ -75,17 +86,43 @@ def child(task: str) -> dict:
                 "spectrum_s": statistics.median(spec),
                 "growth_per_s": st.leading_long.real,
             }
-    elif task == "continuation":
+    elif task in ("continuation", "long"):
         start = start_from_simulation(scene, lam, 64, periods=20)
         t0 = time.perf_counter()
-        br = continue_branch(scene, start, 3 * lam, Options(points_per_lambda=64))
-        out["continuation"] = {
+        L_max = (3 if task == "continuation" else 7) * lam
+        br = continue_branch(scene, start, L_max, Options(points_per_lambda=64))
+        out[task] = {
             "s": time.perf_counter() - t0,
             "points": len(br.points),
             "grid_sizes": len({p.wave.disc.n for p in br.points}),
             "last_speed_m_per_s": br.points[-1].wave.c,
+            "L_lim_over_lambda_lin": br.loss.L / lam if br.loss else float("nan"),
         }
+    elif task == "bloch":
+        start = start_from_simulation(scene, lam, 64, periods=20)
+        w = continue_branch(scene, start, 4 * lam, Options(points_per_lambda=64)).points[-1].wave
+        for k in (2, 3, 6):
+            sp = bloch_space(w.disc, k, 1)
+            form = _times(lambda sp=sp: moving_frame_jacobian(w.disc, w.coeffs, w.c, sp))
+            spec = _times(lambda k=k: bloch_spectrum(w, k, method="dense"))
+            out[f"bloch_k{k}"] = {
+                "form_first_s": form[0],
+                "form_s": form[1],
+                "spectrum_first_s": spec[0],
+                "spectrum_s": spec[1],
+                "growth_per_s": bloch_spectrum(w, k, method="dense").leading_long.real,
+            }
     return out
+
+
+def _times(f) -> tuple[float, float]:
+    """The first call's time and the median of three more."""
+    t = []
+    for _ in range(4):
+        t0 = time.perf_counter()
+        f()
+        t.append(time.perf_counter() - t0)
+    return t[0], statistics.median(t[1:])
 
 
 def run(tree: Path, task: str, cache: bool) -> dict:
@@ -108,6 +145,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     p.add_argument("--before", default="4639261", help="the commit to compare with (4639261)")
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--cold", action="store_true", help="also with the compilation cache off")
+    p.add_argument("--tasks", default="newton,continuation,long,bloch")
     p.add_argument("--child", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
@@ -122,8 +161,11 @@ def main() -> None:
         trees = {"before": before, "after": ROOT}
         print(f"before = {a.before}, after = {ROOT}; load average {os.getloadavg()}")
         results: dict = {}
-        for cache in (True, False):
-            for task in ("newton", "continuation"):
+        for cache in (True, False) if a.cold else (True,):
+            for task in a.tasks.split(","):
+                if cache:
+                    for tree in trees.values():
+                        run(tree, task, cache)  # fills the compilation cache: not timed
                 for _ in range(a.repeat):
                     for name, tree in trees.items():  # alternate: the same load for both
                         for key, val in run(tree, task, cache).items():

@@ -65,11 +65,12 @@ def rel(a, b):
 
 
 def test_tendency_is_the_solvers_right_hand_side(case):
-    """The solver's Chebyshev solve at rtol 1e-14 leaves ~1e-12 of max |F|
-    (measured 3e-12 on the paper's model); 1e-9 allows for its worst case."""
+    """With its Chebyshev stress solve at rtol 1e-14 (energy norm) the solver's
+    right-hand side agrees to ~2e-14 of max |F| (measured, every case here); 1e-12
+    leaves room for the solve's error bound."""
     solver, disc, Y = case
     F_solver = solver.with_grid(rtol=1e-14)(np.zeros(1), Y[None], np.array([[LAM]]))[0]
-    assert rel(jac.tendency(disc, Y), F_solver) < 1e-9
+    assert rel(jac.tendency(disc, Y), F_solver) < 1e-12
 
 
 def test_jacobian_equals_finite_differences(case):
