@@ -30,9 +30,9 @@ import numpy as np
 
 from simulate.engine.integrate import integrate
 from simulate.engine.vector_field import node_flux, tendencies
-from simulate.scenes.initial import initial_state, resample
 from simulate.runs.result import RunResult
 from simulate.runs.solver import SOLVERS, build_solver
+from simulate.scenes.initial import initial_state, resample
 
 __all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
 

@@ -18,15 +18,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from stability.model import EFFECTS, validate_effects
-from stability.parameters import Parameters
-
 from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.integrate import Integration, integrate
 from simulate.engine.jaxconfig import jax, jnp
-from simulate.engine.vector_field import Problem, stress_and_flux, tendencies, values
 from simulate.engine.terms import Terms, assemble
+from simulate.engine.vector_field import Problem, stress_and_flux, tendencies, values
 from stability.laws import PAPER_LAWS, Laws
+from stability.model import EFFECTS, validate_effects
+from stability.parameters import Parameters
 
 __all__ = ["SOLVERS", "Solver", "build_solver", "solver_for", "k_cut"]
 

@@ -15,8 +15,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from simulate.runs.runner import RunFailed, run, run_many
-from simulate.scenes.reading import scene_from_dict
 from simulate.runs.store import Storage, one_line, plain
+from simulate.scenes.reading import scene_from_dict
 
 __all__ = ["execute", "failure"]
 

@@ -16,8 +16,8 @@ import pytest
 from simulate.runs import task
 from simulate.runs.ensemble import EnsembleError, run_ensemble
 from simulate.runs.runner import run
-from simulate.scenes.reading import load_scene
 from simulate.runs.sweep import parse_vary, run_sweep
+from simulate.scenes.reading import load_scene
 
 SHORT = ["run.periods=2"]
 # Fixed steps far beyond the explicit stability limit: fig3 blows up at once.
@@ -26,7 +26,10 @@ BLOW = ["numerics.dt_s=100.0", "run.save_every_s=500.0", "run.periods=30"]
 
 def simulate(*args, cwd):
     return subprocess.run(
-        [sys.executable, "-m", "simulate.commands.main", *args], capture_output=True, text=True, cwd=cwd
+        [sys.executable, "-m", "simulate.commands.main", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
     )
 
 
@@ -101,7 +104,17 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     # Ctrl-C (SIGINT to the process group) once a batch of two runs is stored, then
     # the same command again: what an interruption loses is the batch in flight.
     # Each batch must outlast the poll below (50 ms) by far: 30 periods take ~1-2 s.
-    args = [sys.executable, "-m", "simulate.commands.main", "ensemble", "fig3", "--seeds", "6", "-o", "out"]
+    args = [
+        sys.executable,
+        "-m",
+        "simulate.commands.main",
+        "ensemble",
+        "fig3",
+        "--seeds",
+        "6",
+        "-o",
+        "out",
+    ]
     args += ["--set", "run.periods=30", "--workers", "1", "--members", "2", "--quiet"]
     out = tmp_path / "out"
     # A shell without job control starts background jobs with SIGINT ignored, and

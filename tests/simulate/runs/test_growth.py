@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.scenes.initial import resample
 from simulate.runs.runner import run
+from simulate.scenes.initial import resample
 from simulate.scenes.reading import load_scene
 
 

@@ -32,8 +32,8 @@ import sys
 import numpy as np
 import pytest
 
-from simulate.scenes.initial import radius_perturbation
 from simulate.runs.runner import run
+from simulate.scenes.initial import radius_perturbation
 from simulate.scenes.reading import load_scene
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
@@ -131,8 +131,8 @@ def test_sealed_tube_under_cutoff_converges_on_a_grid_that_holds_the_band():
     ],
 )
 def test_initial_state_under_cutoff_is_the_requested_field(boundary):
-    from simulate.scenes.initial import initial_state
     from simulate.runs.runner import build_solver
+    from simulate.scenes.initial import initial_state
 
     name = "fig5_flow" if boundary == "flow" else "fig2_closed"
     sets = ["numerics.n=1024"] + ([] if boundary == "flow" else [f'tube.boundary="{boundary}"'])

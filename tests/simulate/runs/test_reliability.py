@@ -27,8 +27,8 @@ from simulate.commands import main as cli
 from simulate.runs import store
 from simulate.runs.ensemble import run_ensemble
 from simulate.runs.runner import run
-from simulate.scenes.reading import load_scene
 from simulate.runs.store import EnsembleError, Storage, check_file
+from simulate.scenes.reading import load_scene
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux /proc")
 
@@ -49,7 +49,9 @@ def simulate(*args, cwd, timeout=120):
 
 def start(args, cwd, *, faults=()):
     """The command in a session of its own (its workers share its group id)."""
-    head = [sys.executable, str(FAULTY), *faults, "--"] if faults else ["-m", "simulate.commands.main"]
+    head = (
+        [sys.executable, str(FAULTY), *faults, "--"] if faults else ["-m", "simulate.commands.main"]
+    )
     if not faults:
         head = [sys.executable, *head]
     return subprocess.Popen(

@@ -74,11 +74,9 @@ def test_another_tube_is_one_line_and_exit_2(tmp_path):
         ("tube.length=3", "long, this scene's"),
         ('tube.boundary="sealed"', "from a periodic tube"),
     ):
-        p = subprocess.run(
-            [sys.executable, "-m", "simulate.commands.main", "run", "fig3", "--quiet", "--set", BASE[0],
-             "--set", f'initial.state="{saved}"', "--set", extra],
-            capture_output=True, text=True, cwd=tmp_path,
-        )  # fmt: skip
+        command = [sys.executable, "-m", "simulate.commands.main", "run", "fig3", "--quiet"]
+        command += ["--set", BASE[0], "--set", f'initial.state="{saved}"', "--set", extra]
+        p = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
         assert p.returncode == 2, p.stderr
         assert words in p.stderr and "Traceback" not in p.stderr
         assert len(p.stderr.strip().splitlines()) == 1
