@@ -52,7 +52,14 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, read_data, require_data, write_data  # noqa: E402  (beside this script)
+from figure_cli import (  # noqa: E402  (beside this script)
+    data_path,
+    figure_parser,
+    positive_int,
+    read_data,
+    require_data,
+    write_data,
+)
 
 #: Boundary -> (shipped scene, extra overrides).
 BOUNDARIES = {
@@ -65,12 +72,21 @@ BOUNDARIES = {
 TOLERANCE = 0.25
 
 
-def protocol(quick: bool) -> dict:
-    """Lengths (λ_lin), seeds, periods and points per λ_lin of the full or quick figure."""
+#: The full figure's seeds per length and linear periods per run (issue 14 §4).
+SEEDS, PERIODS = 20, 200
+
+
+def protocol(quick: bool, *, seeds: int | None = None, periods: int | None = None) -> dict:
+    """Lengths (λ_lin), seeds, periods and points per λ_lin of the full or quick figure;
+    ``seeds`` (seeds 0 .. seeds-1) and ``periods`` replace the defaults."""
     if quick:
-        return {"lengths": [1.0, 2.0], "seeds": [0], "periods": 12, "points_per_lambda": 32}
-    lengths = [round(float(x), 4) for x in np.linspace(0.5, 4.0, 12)]
-    return {"lengths": lengths, "seeds": [0, 1, 2], "periods": 60, "points_per_lambda": 64}
+        proto = {"lengths": [1.0, 2.0], "seeds": 1, "periods": 12, "points_per_lambda": 32}
+    else:
+        lengths = [round(float(x), 4) for x in np.linspace(0.5, 4.0, 12)]
+        proto = {"lengths": lengths, "seeds": SEEDS, "periods": PERIODS, "points_per_lambda": 64}
+    proto["seeds"] = list(range(seeds or proto["seeds"]))
+    proto["periods"] = periods or proto["periods"]
+    return proto
 
 
 def grid_points(length: float, per_lambda: int) -> int:
@@ -101,7 +117,15 @@ def simulate(runs: Path, proto: dict, *, workers: int | None, progress: bool) ->
 
     start = time.perf_counter()
     for boundary in BOUNDARIES:
-        run_batch(batch(boundary, proto), runs / boundary, workers=workers, progress=progress)
+        # the last ten periods (the summary's window) are enough to redraw and
+        # re-analyse: 720 runs of 200 periods with every frame would be 3.5 GB
+        run_batch(
+            batch(boundary, proto),
+            runs / boundary,
+            workers=workers,
+            store="last:10",
+            progress=progress,
+        )
     return time.perf_counter() - start
 
 
@@ -219,10 +243,14 @@ def main(argv: list[str] | None = None) -> int:
         plot_only="redraw from the run indices",
         runs="run directory (runs/fig2, quick: runs/fig2_quick)",
         workers=True,
+        seeds=f"seeds per length and boundary ({SEEDS}; quick: 1)",
+    )
+    parser.add_argument(
+        "--periods", type=positive_int, default=None, help=f"linear periods per run ({PERIODS})"
     )
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    proto = protocol(args.quick)
+    proto = protocol(args.quick, seeds=args.seeds, periods=args.periods)
     runs = args.runs or ROOT / "runs" / ("fig2_quick" if args.quick else "fig2")
     wall = None
     if not args.plot_only:

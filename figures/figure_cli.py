@@ -26,11 +26,14 @@ def figure_parser(
     plot_only: str = "redraw from the JSON",
     runs: str | None = None,
     workers: bool = False,
+    seeds: str | None = None,
 ) -> argparse.ArgumentParser:
     """A parser with the options every figure script has: ``-o/--output``,
     ``--quick`` (help ``quick``), ``--plot-only`` and ``--quiet``; with ``runs`` (its
-    help) a ``--runs DIR``, and with ``workers`` a ``--workers N`` (default: all
-    cores).  The script adds its own.  The description is the first line of ``doc``."""
+    help) a ``--runs DIR``, with ``workers`` a ``--workers N`` (default: all
+    cores), and with ``seeds`` (its help) a ``--seeds N`` (an integer >= 1, default
+    None: the script's own).  The script adds its own.  The description is the
+    first line of ``doc``."""
     parser = argparse.ArgumentParser(description=doc.split("\n", 1)[0])
     parser.add_argument("-o", "--output", type=Path, default=output)
     parser.add_argument("--quick", action="store_true", help=quick)
@@ -42,6 +45,8 @@ def figure_parser(
         parser.add_argument(
             "--workers", type=int, default=os.cpu_count() or 1, help="local processes (all cores)"
         )
+    if seeds is not None:
+        parser.add_argument("--seeds", type=positive_int, default=None, help=seeds)
     return parser
 
 
