@@ -15,6 +15,15 @@ with like.  ``"white"`` is the paper's independent noise per grid point.
 A saved state (``[initial] state = "run.npz"``) continues a run: its last
 complete frame, radius and chemical, resampled to this scene's grid (spectrally
 on the Fourier grid, linearly on the finite-volume one), for the same tube.
+
+``added_noise`` (with a mode or a saved state) adds to that start noise on both
+fields, :math:`\epsilon\to\epsilon+\sigma\xi_1` and :math:`c\to c+\sigma\xi_2`,
+where :math:`\xi_1`, :math:`\xi_2` are drawn as the radius noise above (same
+basis, unit standard deviation), one after the other from one generator seeded
+by ``seed``: :math:`\xi_1` is the field a noise start of that seed would give.
+A noise start on the radius alone leaves the concentration at equilibrium, so
+it excites a fixed combination of the two eigenvectors of each mode; noise on
+both fields excites them independently.
 """
 
 from __future__ import annotations
@@ -26,7 +35,7 @@ import numpy as np
 
 from simulate.engine.grids import SpectralGrid
 
-__all__ = ["radius_perturbation", "initial_state", "saved_state", "resample"]
+__all__ = ["radius_perturbation", "added_noise", "initial_state", "saved_state", "resample"]
 
 
 def _basis(boundary: str, m: int, xi: np.ndarray) -> list[np.ndarray]:
@@ -43,9 +52,25 @@ def radius_perturbation(initial, boundary: str, xi: np.ndarray) -> np.ndarray:
     """The strain perturbation at positions ``xi = z / L`` (a 1-D array)."""
     if initial.kind == "mode":
         return initial.amplitude * _basis(boundary, initial.mode, xi)[0]
+    return _noise(np.random.default_rng(initial.seed), initial, initial.amplitude, boundary, xi)
+
+
+def added_noise(initial, boundary: str, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(d_eps, d_c)``: the ``added_noise`` of ``initial`` at ``xi = z / L``, each of
+    standard deviation ``initial.added_noise`` (zeros when it is 0)."""
+    sigma = getattr(initial, "added_noise", 0.0)
+    if not sigma:
+        return np.zeros_like(xi), np.zeros_like(xi)
     rng = np.random.default_rng(initial.seed)
+    d_eps = _noise(rng, initial, sigma, boundary, xi)
+    return d_eps, _noise(rng, initial, sigma, boundary, xi)
+
+
+def _noise(rng, initial, amplitude: float, boundary: str, xi: np.ndarray) -> np.ndarray:
+    """One field of noise of standard deviation ``amplitude`` drawn from ``rng``, in
+    ``initial.noise_basis`` (on ``initial.noise_modes`` modes)."""
     if initial.noise_basis == "white":
-        eps = rng.normal(0.0, initial.amplitude, xi.shape)
+        eps = rng.normal(0.0, amplitude, xi.shape)
         if boundary in ("closed",):
             eps[0] = eps[-1] = 0.0
         elif boundary == "flow":
@@ -58,7 +83,7 @@ def radius_perturbation(initial, boundary: str, xi: np.ndarray) -> np.ndarray:
             coef = rng.normal()
             eps += coef * shape
             variance += coef**2 / 2  # each basis function has mean square 1/2
-    return eps * (initial.amplitude / np.sqrt(variance))
+    return eps * (amplitude / np.sqrt(variance))
 
 
 class InitialStateError(ValueError):
@@ -111,7 +136,10 @@ def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarra
     """
     xi = grid.nodes(np.array([L]))[0] / L
     if initial.kind == "state":
-        return _project(grid, saved_state(initial.state, boundary, grid, L), L)
+        y = saved_state(initial.state, boundary, grid, L)
+        if getattr(initial, "added_noise", 0.0):
+            y = _with_added_noise(y, initial, boundary, xi)
+        return _project(grid, y, L)
     direction = getattr(initial, "direction", 0)
     if direction and boundary != "periodic":
         raise InitialStateError("[initial] direction needs a periodic tube")
@@ -124,6 +152,16 @@ def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarra
     what = (
         f"[initial] {'noise' if initial.kind == 'noise' else 'amplitude'} = {initial.amplitude:g}"
     )
+    d_eps, d_c = added_noise(initial, boundary, xi)
+    if getattr(initial, "added_noise", 0.0):
+        eps, dc = eps + d_eps, dc + d_c
+        what += f" with added_noise = {initial.added_noise:g}"
+        if np.min(1 + dc) <= 0:
+            j = int(np.argmin(dc))
+            raise InitialStateError(
+                f"{what} puts the concentration through zero at z = {xi[j] * L:.4g} m "
+                f"(c / c* = {1 + dc[j]:.3g}); use a smaller added_noise"
+            )
     if np.min(1 + eps) <= 0:
         j = int(np.argmin(eps))
         raise InitialStateError(
@@ -139,6 +177,21 @@ def initial_state(initial, boundary: str, grid, L: float, rhs=None) -> np.ndarra
             f"z = {xi[j] * L:.4g} m; use a smaller amplitude"
         )
     return y
+
+
+def _with_added_noise(y: np.ndarray, initial, boundary: str, xi: np.ndarray) -> np.ndarray:
+    """The state ``y`` ``(1, 2, N)`` with ``initial``'s added noise on ε and on c."""
+    A, g = y[0]
+    eps, c = np.sqrt(A) - 1.0, g / A
+    d_eps, d_c = added_noise(initial, boundary, xi)
+    eps, c = eps + d_eps, c + d_c
+    if np.min(1 + eps) <= 0 or np.min(c) <= 0:
+        raise InitialStateError(
+            f"[initial] added_noise = {initial.added_noise:g} puts the radius or the "
+            f"concentration of the saved state through zero; use a smaller added_noise"
+        )
+    A = (1 + eps) ** 2
+    return np.stack([A, c * A])[None]
 
 
 def saved_state(path: str, boundary: str, grid, L: float) -> np.ndarray:

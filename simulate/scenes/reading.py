@@ -23,8 +23,10 @@ section         keys (default)
                 :math:`Q(0,t)=J_{net}+J_{osc}\cos\omega t`
 [growth]        ``final_length`` in λ_lin or ``final_length_m``; ``duration_periods``
                 or ``rate_m_per_s``: the tube grows linearly from its length
-[initial]       ``noise`` (0.01) or ``mode`` with ``amplitude`` (1e-6); ``seed`` (0);
-                ``noise_basis`` ("modes" or "white"); ``noise_modes`` (32)
+[initial]       ``noise`` (0.01) or ``mode`` with ``amplitude`` (1e-6) or ``state``;
+                ``seed`` (0); ``noise_basis`` ("modes" or "white"); ``noise_modes``
+                (32); ``added_noise`` (0.0; with ``mode`` or ``state`` only): noise
+                of that standard deviation added on top, on ε *and* on c
 [run]           ``periods`` (60) or ``t_end_s``; ``save_every_s`` (period/10, else t_end/600)
 [numerics]      ``method`` ("fd", or "spectral" for a periodic tube); ``n`` (128 per
                 λ_lin of the tube); ``rtol`` (1e-5, relative to the deviation from the
@@ -40,6 +42,9 @@ the flux of [flow] imposed at :math:`z=0` and the radius at equilibrium at
 :math:`z=L`.  Noise with ``noise_basis = "modes"`` is drawn on the first
 ``noise_modes`` modes of the tube, so one seed gives one physical field at
 every grid size; ``"white"`` is the paper's independent noise per grid point.
+A ``noise`` start perturbs the radius only (the paper's start); ``added_noise``
+perturbs both fields of a ``mode`` or ``state`` start, so that a deterministic
+start (a travelling mode) is given a random spectrum to grow from.
 
 Errors are :class:`SceneError`, one line naming the file and the key.
 """
@@ -100,6 +105,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "seed",
         "noise_basis",
         "noise_modes",
+        "added_noise",
     ),
     "run": ("periods", "t_end_s", "save_every_s"),
     "numerics": (
@@ -123,7 +129,7 @@ _ALTERNATIVES: dict[tuple[str, str], tuple[str, ...]] = {
     ("growth", "final_length_m"): ("final_length",),
     ("growth", "duration_periods"): ("rate_m_per_s",),
     ("growth", "rate_m_per_s"): ("duration_periods",),
-    ("initial", "noise"): ("mode", "amplitude", "direction", "state"),
+    ("initial", "noise"): ("mode", "amplitude", "direction", "state", "added_noise"),
     ("initial", "mode"): ("noise", "state"),
     ("initial", "amplitude"): ("noise", "state"),
     ("initial", "state"): ("noise", "mode", "amplitude", "direction"),
@@ -176,6 +182,9 @@ class Initial:
     ``"state"``: the last complete frame of a saved run (``state``, the path of
     its ``.npz``, relative to the working directory), radius and chemical,
     resampled to this scene's grid: a run continued (its clock starts again at 0).
+    ``added_noise`` (mode and state only): the standard deviation of noise added
+    on top to ε and to the concentration c (independent draws from ``seed``, ε
+    first, in ``noise_basis`` on ``noise_modes`` modes), 0 for none.
     """
 
     kind: str
@@ -186,6 +195,7 @@ class Initial:
     noise_modes: int
     direction: int = 0
     state: str | None = None
+    added_noise: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -267,6 +277,8 @@ class Scene:
         else:
             initial = {"mode": i.mode, "amplitude": i.amplitude, "direction": i.direction}
         initial |= {"seed": i.seed, "noise_basis": i.noise_basis, "noise_modes": i.noise_modes}
+        if i.added_noise:  # absent when 0, so indices recorded before the key still match
+            initial["added_noise"] = i.added_noise
         numerics: dict = {"method": nu.method, "n": nu.n}
         numerics |= {"rtol": nu.rtol} if nu.dt_s is None else {"dt_s": nu.dt_s}
         numerics |= {

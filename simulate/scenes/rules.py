@@ -372,6 +372,7 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
     basis = i.choice("noise_basis", "modes", NOISE_BASES)
     count = i.integer("noise_modes", 32, low=1)
     seed = i.integer("seed", 0, low=0)
+    added = _added_noise(i, n, basis, count)
     if i.has("state"):
         for other in ("noise", "mode", "amplitude", "direction"):
             if i.has(other):
@@ -381,7 +382,7 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
             raise i.error(f"state must be the path of a run's .npz, got {_fmt(path)}")
         if not Path(path).is_file():
             raise i.error(f"state = {path!r}: no such file")
-        return Initial("state", 0.0, 0, seed, basis, count, 0, state=path)
+        return Initial("state", 0.0, 0, seed, basis, count, 0, state=path, added_noise=added)
     which = i.one_of("noise", "mode")
     if which == "mode":
         mode = i.integer("mode", 1, low=1)
@@ -393,7 +394,12 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
         direction = i.integer("direction", 0, low=-1)
         if direction not in (-1, 0, 1):
             raise i.error(f"direction must be -1, 0 or 1, got {direction}")
-        return Initial("mode", amplitude, mode, seed, basis, count, direction)
+        return Initial("mode", amplitude, mode, seed, basis, count, direction, added_noise=added)
+    if i.has("added_noise"):
+        raise i.error(
+            "added_noise needs mode or state (it is noise on top of them); "
+            "a noise start is set by noise"
+        )
     if i.has("direction"):
         raise i.error("direction needs mode; noise has no direction")
     if i.has("amplitude"):
@@ -401,9 +407,28 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
     noise = i.number("noise", 0.01, low=0, strict=False)
     if noise >= 1:
         raise i.error(f"noise must be < 1 (a standard deviation of the strain), got {_fmt(noise)}")
+    _check_noise_modes(i, n, basis, count)
+    return Initial("noise", noise, 0, seed, basis, count)
+
+
+def _added_noise(i: _Table, n: int, basis: str, count: int) -> float:
+    """``[initial] added_noise`` (0 when absent): a standard deviation in [0, 1)."""
+    if not i.has("added_noise"):
+        return 0.0
+    added = i.number("added_noise", low=0, strict=False)
+    if added >= 1:
+        raise i.error(
+            f"added_noise must be < 1 (a standard deviation of the strain and of c), "
+            f"got {_fmt(added)}"
+        )
+    _check_noise_modes(i, n, basis, count)
+    return added
+
+
+def _check_noise_modes(i: _Table, n: int, basis: str, count: int) -> None:
+    """Noise on ``count`` modes needs more than ``2 count`` points."""
     if basis == "modes" and 2 * count >= n:
         raise i.error(
             f'noise_modes = {count} (noise_basis = "modes") is not resolved by '
             f"n = {n} points; needs n > {2 * count} or fewer noise_modes"
         )
-    return Initial("noise", noise, 0, seed, basis, count)
