@@ -67,39 +67,78 @@ from growth_runs import (  # noqa: E402  (beside this script)
 RATE = 0.02
 #: Periods at the final length (the paper: "roughly 200").
 TAIL = 200
+#: Seeds per periodic final length, and the noise added on both fields on top of
+#: the travelling start (``[initial] added_noise``), its standard deviation.
+SEEDS, NOISE = 8, 0.01
+#: The noise study: the wave grown to ``start`` λ_lin (stable, below L_lim) is saved,
+#: then grown on to ``final`` from that state plus noise of each amplitude on both
+#: fields (``[initial] state`` with ``added_noise``), ``seeds`` seeds per amplitude
+#: (one run without noise: the integration error alone seeds the split).
+STUDY = {
+    "start": 6.0,
+    "final": 9.0,
+    "tail": 20,
+    "n": 256,
+    "noise_modes": 32,
+    "amplitudes": [1e-5, 1e-4, 1e-3, 1e-2],
+    "seeds": 8,
+}
 
 
-def protocol(quick: bool) -> dict:
-    """Final lengths, rates and run lengths of the full or quick figure."""
+def protocol(quick: bool, *, seeds: int | None = None) -> dict:
+    """Final lengths, rates, seeds and run lengths of the full or quick figure;
+    ``seeds`` replaces the number of seeds per periodic length and per amplitude."""
     if quick:
-        return {
+        proto = {
             "rate": 0.2,
             "tail": 5,
             "periodic": [0.6, 1.0],
+            "seeds": 2,
+            "noise": NOISE,
             "closed": [0.6, 1.0],
             "closed_seeds": [0],
             "rates": [0.4, 0.2],
             "rate_final": 1.2,
             "rate_tail": 2,
+            "study": STUDY | {"start": 0.6, "final": 1.0, "tail": 2, "n": 16,
+                              "noise_modes": 4, "amplitudes": [1e-3], "seeds": 2},
+        }  # fmt: skip
+    else:
+        proto = {
+            "rate": RATE,
+            "tail": TAIL,
+            "periodic": [0.5, 1, 2, 3, 4, 5, 6, 6.25, 6.5, 6.75, 7, 7.5, 8, 9],
+            "seeds": SEEDS,
+            "noise": NOISE,
+            "closed": [0.5, 1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9],
+            "closed_seeds": [0, 1],
+            "rates": [0.016, 0.008, 0.004, 0.002],
+            "rate_final": None,  # per rate: growth_runs.rate_final_length
+            "rate_tail": 20,
+            "study": dict(STUDY),
         }
-    return {
-        "rate": RATE,
-        "tail": TAIL,
-        "periodic": [0.5, 1, 2, 3, 4, 5, 6, 6.25, 6.5, 6.75, 7, 7.5, 8, 9],
-        "closed": [0.5, 1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9],
-        "closed_seeds": [0, 1],
-        "rates": [0.016, 0.008, 0.004, 0.002],
-        "rate_final": None,  # per rate: growth_runs.rate_final_length
-        "rate_tail": 20,
-    }
+    if seeds:
+        proto["seeds"] = seeds
+        proto["study"]["seeds"] = seeds
+    return proto
+
+
+def noisy_start(noise: float) -> tuple[str, ...]:
+    """The travelling mode 1 with ``noise`` on ε and c on top (three noise modes: what
+    the 8-point first grid resolves; under the cut-off only mode 1 is kept)."""
+    return (*TRAVELLING, f"initial.added_noise={noise!r}", "initial.noise_modes=3")
 
 
 def fig4_specs(proto: dict) -> list[dict]:
-    """The Fig 4 runs: periodic (travelling start) and closed (noise) final lengths."""
+    """The Fig 4 runs: periodic (travelling start plus noise, ``seeds`` seeds per
+    final length) and closed (noise) final lengths."""
+    noise = proto["noise"]
     out = [
-        spec("fig4", "periodic", L, proto["rate"], proto["tail"], 0, TRAVELLING)
+        spec("fig4", "periodic", L, proto["rate"], proto["tail"], seed, noisy_start(noise),
+             f"an{noise:g}")
         for L in proto["periodic"]
-    ]
+        for seed in range(proto["seeds"])
+    ]  # fmt: skip
     for s in proto["closed_seeds"]:
         out += [
             spec("fig4", "closed", L, proto["rate"], proto["tail"], i + 100 * s)
@@ -112,6 +151,104 @@ def rate_specs(proto: dict) -> list[dict]:
     """Periodic tubes grown past L_lim at each rate of the protocol."""
     return [spec("rate", "periodic", proto["rate_final"] or rate_final_length(r), r,
                  proto["rate_tail"], 0, TRAVELLING) for r in proto["rates"]]  # fmt: skip
+
+
+def base_spec(proto: dict, runs: Path) -> dict:
+    """The noise study's start: the travelling wave (no noise) grown to
+    ``study.start`` at the Fig 4 rate, 5 periods on, its last period saved."""
+    st = proto["study"]
+    s = spec("base", "periodic", st["start"], proto["rate"], 5, 0, TRAVELLING)
+    return s | {"state": str((runs / f"{s['name']}.npz").resolve())}
+
+
+def study_specs(proto: dict, base: dict) -> list[dict]:
+    """From the saved wave at ``study.start``: grown on to ``study.final`` with noise
+    of each amplitude (``seeds`` seeds each) on both fields, and once without."""
+    st = proto["study"]
+    n = st["n"]
+    out = []
+    for amp in [0.0, *st["amplitudes"]]:
+        extra = (f'initial.state="{base["state"]}"', f"initial.added_noise={amp!r}",
+                 f"initial.noise_modes={st['noise_modes']}")  # fmt: skip
+        for seed in range(st["seeds"] if amp else 1):
+            out.append(spec("noise", "periodic", st["final"], proto["rate"], st["tail"], seed,
+                            extra, f"an{amp:g}", l0=st["start"], n0=n))  # fmt: skip
+    return out
+
+
+def added_noise_of(s: dict) -> float:
+    """The ``initial.added_noise`` of a spec (0 without)."""
+    for item in s["sets"]:
+        key, _, value = item.partition("=")
+        if key == "initial.added_noise":
+            return float(value)
+    return 0.0
+
+
+def waves_table(rows: list[dict], key: str) -> dict:
+    """``{str(n): count}`` of the values ``key`` over ``rows`` (None left out), sorted."""
+    values = [r[key] for r in rows if r.get(key) is not None]
+    return {str(v): values.count(v) for v in sorted(set(values))}
+
+
+def distributions(runs: list[dict], study: list[dict]) -> dict:
+    """The statistics of the seeds: per periodic final length the number of waves at
+    the end (and the share of single waves, Wilson 95 %); the number of waves after
+    the split over the Fig 4 runs that split; per amplitude of the study the same
+    and the split length."""
+    from simulate import wilson_interval
+
+    per_length = []
+    periodic = [r for r in runs if r["boundary"] == "periodic" and r["status"] == "ok"]
+    for L in sorted({r["final_length_over_lambda_lin"] for r in periodic}):
+        pts = [r for r in periodic if r["final_length_over_lambda_lin"] == L]
+        one = sum(r["n_waves"] == 1 for r in pts)
+        per_length.append({
+            "final_length_over_lambda_lin": L, "runs": len(pts), "one_wave": one,
+            "one_wave_wilson95": list(wilson_interval(one, len(pts))),
+            "n_waves": waves_table(pts, "n_waves"),
+            "split": sum(r["split"] is not None for r in pts),
+            "n_waves_after_split": waves_table([r["split"] or {} for r in pts], "n_waves_after"),
+        })  # fmt: skip
+    amps = []
+    ok = [r for r in study if r["status"] == "ok"]
+    for a in sorted({r["added_noise"] for r in ok}):
+        pts = [r for r in ok if r["added_noise"] == a]
+        Ls = [r["L_split_over_lambda_lin"] for r in pts if r["L_split_over_lambda_lin"]]
+        amps.append({
+            "added_noise": a, "runs": len(pts), "split": len(Ls),
+            "L_split_median": float(np.median(Ls)) if Ls else None,
+            "L_split_min": min(Ls, default=None), "L_split_max": max(Ls, default=None),
+            "n_waves_after_split": waves_table(pts, "n_waves_after"),
+            "n_waves_final": waves_table(pts, "n_waves"),
+        })  # fmt: skip
+    splits = [r["split"] for r in periodic if r["split"]]
+    return {
+        "periodic_by_length": per_length,
+        "fig4_n_waves_after_split": waves_table(splits, "n_waves_after"),
+        "study_by_amplitude": amps,
+    }
+
+
+def study_row(rec: dict) -> dict:
+    """The figure JSON's entry of one noise-study run."""
+    s, split = rec["spec"], rec.get("split") or {}
+    return {
+        "name": s["name"],
+        "seed": s["seed"],
+        "added_noise": added_noise_of(s),
+        "start_length_over_lambda_lin": float(next(x for x in s["sets"] if x.startswith(
+            "tube.length=")).partition("=")[2]),
+        "final_length_over_lambda_lin": s["final"],
+        "status": rec["status"],
+        "message": rec.get("message"),
+        "L_split_over_lambda_lin": split.get("L_split_over_lambda_lin"),
+        "first_mode_after": split.get("first_mode"),
+        "n_waves_after": split.get("n_waves_after"),
+        "n_waves": rec.get("n_waves"),
+        "wave_size_over_lambda_lin": rec.get("wave_size_over_lambda_lin"),
+        "wall_s": rec.get("wall_s"),
+    }  # fmt: skip
 
 
 def row(rec: dict) -> dict:
@@ -138,29 +275,40 @@ def row(rec: dict) -> dict:
         "final_length_over_lambda_lin": s["final"],
         "growth_rate_lambda_per_period": s["rate"],
         "seed": s["seed"],
-        "initial": "travelling mode 1" if s["boundary"] == "periodic" else "noise 0.01",
+        "initial": (
+            f"travelling mode 1 + noise {added_noise_of(s):g} on eps and c"
+            if s["boundary"] == "periodic"
+            else "noise 0.01"
+        ),
+        "added_noise": added_noise_of(s),
         "tail_periods": s["cost"] - (s["final"] - L0) / s["rate"],
         **{k: rec.get(k) for k in keep},
     }
 
 
 def plot(data: dict, out: Path) -> list[Path]:
-    """The three panels; the files written."""
+    """The four panels; the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), constrained_layout=True)
+    fig, grid = plt.subplots(2, 2, figsize=(13, 9), constrained_layout=True)
+    axes = grid.ravel()
     ax = axes[0]
+    p = data["protocol"]
+    seeds = max(1, p.get("seeds", 1))
     for b, mk, col, lab in (("periodic", "o", "C0", "periodic"), ("closed", "D", "C3", "closed")):
         pts = [r for r in data["runs"] if r["boundary"] == b and r["status"] == "ok"]
+        # seeds side by side (± 0.12 λ_lin), so that equal outcomes stay countable
+        jitter = [0.24 * ((r["seed"] % 100) / max(1, seeds - 1) - 0.5) for r in pts]
         ax.plot(
-            [r["final_length_over_lambda_lin"] for r in pts],
+            [r["final_length_over_lambda_lin"] + j for r, j in zip(pts, jitter, strict=True)],
             [r["wave_size_over_lambda_lin"] for r in pts],
             mk,
             color=col,
             mfc="none",
+            ms=4,
             label=lab,
         )
     top = max([r["final_length_over_lambda_lin"] for r in data["runs"]] + [1])
@@ -169,9 +317,9 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.axvline(L_LIM_CONTINUATION, color="C0", lw=1, label="L_lim (continuation)")
     ax.set_xlabel("final length L / λ_lin")
     ax.set_ylabel("wave size λ / λ_lin")
-    p = data["protocol"]
     ax.set_title(
-        f"A  grown from {L0} λ_lin at {p['rate']:g} λ_lin/period, {p['tail']:g} periods at L",
+        f"A  grown from {L0} λ_lin at {p['rate']:g} λ_lin/period, {p['tail']:g} periods at L; "
+        f"periodic: {seeds} seeds, noise {p.get('noise', 0):g} on ε and c",
         fontsize=9,
     )
     ax.legend(fontsize=7)
@@ -228,14 +376,48 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.set_ylabel("deviation from a travelling wave")
     ax.set_title("C  travelling-wave residual per period", fontsize=9)
     ax.legend(fontsize=7)
+
+    plot_noise_study(axes[3], data)
     fig.suptitle(
         "Fig 4: growing tubes (periodic: spectral, closed: finite volumes; n = 8 at "
-        "0.2 λ_lin, doubling), and L_lim against the growth rate",
+        "0.2 λ_lin, doubling), L_lim against the growth rate, and the split against the noise",
         fontsize=10,
     )
     from stability.figure_io import save_png_and_pdf
 
     return save_png_and_pdf(fig, out.with_suffix(".png"), dpi=150)
+
+
+def plot_noise_study(ax, data: dict) -> None:
+    """Panel D: the number of waves after the split against the noise added to the
+    saved wave (marker area: runs), and the Fig 4 runs' own splits beside it."""
+    study = [r for r in data.get("noise_study", []) if r["status"] == "ok"]
+    st = data["protocol"].get("study", {})
+    floor = min([r["added_noise"] for r in study if r["added_noise"]] or [1e-5]) / 10
+    for d in data.get("statistics", {}).get("study_by_amplitude", []):
+        x = d["added_noise"] or floor
+        for n, count in d["n_waves_after_split"].items():
+            ax.scatter(x, int(n), s=30 * count, color="C0", alpha=0.7)
+            ax.annotate(str(count), (x, int(n)), fontsize=7, xytext=(6, -3),
+                        textcoords="offset points")  # fmt: skip
+    fig4 = data.get("statistics", {}).get("fig4_n_waves_after_split", {})
+    for n, count in fig4.items():
+        ax.scatter(floor / 10, int(n), s=30 * count, color="C3", marker="s", alpha=0.7)
+        ax.annotate(str(count), (floor / 10, int(n)), fontsize=7, xytext=(6, -3),
+                    textcoords="offset points")  # fmt: skip
+    ax.set_xscale("log")
+    ticks = [floor / 10, floor] + sorted({r["added_noise"] for r in study if r["added_noise"]})
+    ax.set_xticks(ticks)
+    ax.set_xticklabels(["Fig 4\n(A)", "none"] + [f"{t:g}" for t in ticks[2:]], fontsize=7)
+    ax.set_xlabel(
+        f"noise added on ε and c to the wave at {st.get('start', '?')} λ_lin [standard deviation]"
+    )
+    ax.set_ylabel("waves after the split")
+    ax.set_title(
+        f"D  grown on from {st.get('start', '?')} to {st.get('final', '?')} λ_lin "
+        f"(area, number: runs; red: Fig 4 runs of A that split)",
+        fontsize=9,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -246,30 +428,41 @@ def main(argv: list[str] | None = None) -> int:
         quick="short runs, fast growth",
         runs="run cache (runs/fig4[_quick])",
         workers=True,
+        seeds=f"seeds per periodic length and per noise amplitude ({SEEDS}; quick: 2)",
     )
-    parser.add_argument("--only", choices=("fig4", "rate"), help="run one part only")
+    parser.add_argument("--only", choices=("fig4", "rate", "noise"), help="run one part only")
     args = parser.parse_args(argv)
     path = data_path(args.output)
     if args.plot_only:
         data = require_data(path)
     else:
-        proto = protocol(args.quick)
+        proto = protocol(args.quick, seeds=args.seeds)
         runs = args.runs or ROOT / "runs" / ("fig4_quick" if args.quick else "fig4")
-        parts = {"fig4": fig4_specs(proto), "rate": rate_specs(proto)}
+        base = base_spec(proto, runs)
+        parts = {"fig4": fig4_specs(proto), "rate": rate_specs(proto), "noise": [base]}
         specs = [s for k, v in parts.items() if args.only in (None, k) for s in v]
         start = time.perf_counter()
-        recs = {
-            r["spec"]["name"]: r
-            for r in run_all(specs, runs, workers=args.workers, progress=not args.quiet)
-        }
+        progress = not args.quiet
+
+        def records(todo: list[dict]) -> dict:
+            done = run_all(todo, runs, workers=args.workers, progress=progress)
+            return {r["spec"]["name"]: r for r in done}
+
+        recs = records(specs)
+        parts["noise"] = study_specs(proto, base)
+        if args.only in (None, "noise") and recs.get(base["name"], {}).get("status") == "ok":
+            recs |= records(parts["noise"])  # from the base run's saved state: a second round
         from simulate import machine
 
-        get = [recs.get(s["name"]) or {"spec": s, "status": "missing"} for s in parts["fig4"]]
-        rates = [
-            rate_row(recs.get(s["name"]) or {"spec": s, "status": "missing"}) for s in parts["rate"]
-        ]
+        def got(s):
+            return recs.get(s["name"]) or {"spec": s, "status": "missing"}
+
+        rates = [rate_row(got(s)) for s in parts["rate"]]
+        runs_rows = [row(got(s)) for s in parts["fig4"]]
+        study = [study_row(got(s)) for s in parts["noise"]]
         data = {
-            "figure": "Fig 4: wave size of growing tubes; L_lim against the growth rate",
+            "figure": "Fig 4: wave size of growing tubes; L_lim against the growth rate; "
+            "the waves after the split against the noise",
             "protocol": proto
             | {
                 "initial_length_over_lambda_lin": L0,
@@ -283,15 +476,24 @@ def main(argv: list[str] | None = None) -> int:
             "wall_s_this_call": round(time.perf_counter() - start, 1),
             "run_wall_s_sum": round(sum(r.get("wall_s") or 0 for r in recs.values()), 1),
             "machine": machine(),
-            "runs": [row(r) for r in get],
+            "runs": runs_rows,
             "L_lim_vs_rate": rates,
+            "noise_study": study,
+            "statistics": distributions(runs_rows, study),
         }
         data["delay_fit"] = delay_fit(rates)
         write_data(path, data)
     paths = plot(data, args.output)
-    for r in data["runs"]:
+    for d in data["statistics"]["periodic_by_length"]:
+        lo, hi = d["one_wave_wilson95"]
         print(
-            f"{r['boundary']:8s} L = {r['final_length_over_lambda_lin']:5.2f}  "
+            f"periodic L = {d['final_length_over_lambda_lin']:5.2f}: {d['one_wave']}/{d['runs']}"
+            f" one wave [{lo:.2f}, {hi:.2f}], waves {d['n_waves']}, after split "
+            f"{d['n_waves_after_split']}"
+        )
+    for r in (r for r in data["runs"] if r["boundary"] == "closed"):
+        print(
+            f"closed   L = {r['final_length_over_lambda_lin']:5.2f}  "
             f"λ/λ_lin = {r.get('wave_size_over_lambda_lin') or float('nan'):.3f}  "
             f"n = {r.get('n_waves')}  {r['status']}"
         )
@@ -299,6 +501,11 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"rate {r['growth_rate_lambda_per_period']:g}: split at {r['L_split_over_lambda_lin']}"
             f" into {r['n_waves_after']}"
+        )
+    for d in data["statistics"]["study_by_amplitude"]:
+        print(
+            f"noise {d['added_noise']:g}: {d['split']}/{d['runs']} split, median at "
+            f"{d['L_split_median']}, waves after {d['n_waves_after_split']}"
         )
     print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0

@@ -146,19 +146,50 @@ def split_of(h: dict, settle: int = 10) -> dict | None:
 
 def run_one(s: dict) -> dict:
     """Run one spec (in a worker process) and reduce it to a JSON-able record."""
+    return run_group([s])[0]
+
+
+def run_group(specs: list[dict]) -> list[dict]:
+    """Run specs whose scenes differ only in ``[initial]`` (seeds, added noise) as one
+    batch (:func:`simulate.runs.runner.run_many`: one compiled integration for all,
+    each member with its own steps and error control); their records, in order.
+
+    A record's ``wall_s`` is its share of the batch's wall time, ``batch_size`` the
+    number of members.  A run that stopped early is recorded with its status.  A
+    spec with a ``"state"`` path also saves its last period there (an ``.npz`` that
+    ``[initial] state`` reads: the start of a continued run).
+    """
     import simulate
+    from simulate.api.result import Result
+    from simulate.runs.runner import run_many
+    from simulate.runs.store import Storage
 
     t0 = time.perf_counter()
-    sc = simulate.load_scene(s["scene"], s["sets"])
-    r = simulate.run(sc)  # a run that stopped early is returned too (and warned about)
-    status, message = r.status, r.message
+    scenes = [simulate.load_scene(s["scene"], s["sets"]) for s in specs]
+    results = run_many(scenes)
+    wall = round((time.perf_counter() - t0) / len(specs), 2)
+    for s, r in zip(specs, results, strict=True):
+        if s.get("state") and r.status == "ok":
+            path = Path(s["state"])
+            part = path.with_name(path.name + ".part.npz")
+            Storage.parse("last:1").trim(r).save(part)
+            part.replace(path)
+    return [
+        _record(s, sc, Result(r), wall, len(specs))
+        for s, sc, r in zip(specs, scenes, results, strict=True)
+    ]
+
+
+def _record(s: dict, sc, r, wall: float, members: int) -> dict:
+    """The JSON-able record of spec ``s``, its scene ``sc`` and result ``r``."""
     lam, T, a = sc.lambda_lin_m, sc.period_s, sc.parameters.a
     out = {
         "spec": s,
-        "status": status,
-        "message": message,
+        "status": r.status,
+        "message": r.message,
         "code": _code_version(),
-        "wall_s": round(time.perf_counter() - t0, 2),
+        "wall_s": wall,
+        "batch_size": members,
         "work": r.work,
         "lambda_lin_m": lam,
         "period_s": T,
@@ -226,37 +257,55 @@ def _same_spec(a: dict | None, b: dict, rel: float = 1e-9) -> bool:
     return True
 
 
+#: At most this many runs are integrated as one batch (:func:`run_group`): eight
+#: seeds of one length are one batch, a larger group is split so both cores work.
+MAX_MEMBERS = 8
+
+
+def groups(specs: list[dict], size: int = MAX_MEMBERS) -> list[list[dict]]:
+    """``specs`` in batches of at most ``size`` whose scenes differ only in ``[initial]``
+    (the same scene and the same overrides but the ``initial.*`` ones), costliest first."""
+    by_key: dict[tuple, list[dict]] = {}
+    for s in specs:
+        rest = tuple(x for x in s["sets"] if not x.startswith("initial."))
+        by_key.setdefault((s["scene"], rest), []).append(s)
+    out = [g[i : i + size] for g in by_key.values() for i in range(0, len(g), size)]
+    return sorted(out, key=lambda g: -sum(s["cost"] for s in g))
+
+
 def run_all(specs: list[dict], runs: Path, *, workers: int, progress: bool) -> list[dict]:
     """Every spec's record, from ``runs/NAME.json`` when it exists for the same spec,
-    else computed (longest first) and stored as it finishes."""
+    else computed (batched by :func:`groups`, longest first) and stored as it finishes."""
     runs.mkdir(parents=True, exist_ok=True)
     done, todo = {}, []
     for s in specs:
         f = runs / f"{s['name']}.json"
         if f.is_file():
             rec = json.loads(f.read_text())
-            if _same_spec(rec.get("spec"), s) and rec.get("status") == "ok":
+            saved = not s.get("state") or Path(s["state"]).is_file()
+            if _same_spec(rec.get("spec"), s) and rec.get("status") == "ok" and saved:
                 done[s["name"]] = rec
                 continue
         todo.append(s)
-    todo.sort(key=lambda s: -s["cost"])
     if todo:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc="growing tubes", disable=not progress)
         with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-            futures = {pool.submit(run_one, s): s for s in todo}
+            futures = {pool.submit(run_group, g): g for g in groups(todo)}
             for fut in as_completed(futures):
-                s = futures[fut]
+                group = futures[fut]
                 try:
-                    rec = fut.result()
+                    recs = fut.result()
                 except Exception as exc:  # recorded, the others go on
-                    rec = {"spec": s, "status": "failed", "message": f"{type(exc).__name__}: {exc}"}
-                tmp = runs / f".{s['name']}.json.tmp"
-                tmp.write_text(json.dumps(rec) + "\n")
-                tmp.replace(runs / f"{s['name']}.json")
-                done[s["name"]] = rec
-                bar.update(1)
+                    message = f"{type(exc).__name__}: {exc}"
+                    recs = [{"spec": s, "status": "failed", "message": message} for s in group]
+                for s, rec in zip(group, recs, strict=True):
+                    tmp = runs / f".{s['name']}.json.tmp"
+                    tmp.write_text(json.dumps(rec) + "\n")
+                    tmp.replace(runs / f"{s['name']}.json")
+                    done[s["name"]] = rec
+                bar.update(len(group))
         bar.close()
     return [done[s["name"]] for s in specs]
 
