@@ -170,26 +170,108 @@ def collect(runs: Path) -> dict:
                 }
             )
 
-        def counts(pts):
-            c = {"lambda_lin": 0, "L": 0, "L/2": 0, "other": 0}
-            for p in pts:
-                c[p["matches"]] += 1
-            return c | {"runs": len(pts)}
-
         long = [p for p in points if p["length_over_lambda_lin"] >= 1.5]
+        lengths = sorted({p["length_over_lambda_lin"] for p in points})
+        by_length = []
+        for L in lengths:
+            pts = [p for p in points if p["length_over_lambda_lin"] == L]
+            by_length.append(
+                {"length_over_lambda_lin": L, **counts(pts), "at_lambda_lin": share(pts)}
+            )
         out[boundary] = {
             "scene": index["source"],
             "overrides": index["overrides"],
             "counts_all": counts(points),
             "counts_L_ge_1.5": counts(long),
+            "at_lambda_lin_L_ge_1.5": share(long),
+            "by_length": by_length,
             "failed": failed,
             "runs": points,
         }
     return out
 
 
+def counts(pts: list[dict]) -> dict:
+    """How many of ``pts`` each reference of :func:`classify` matched, and ``runs``."""
+    c = {"lambda_lin": 0, "L": 0, "L/2": 0, "other": 0}
+    for p in pts:
+        c[p["matches"]] += 1
+    return c | {"runs": len(pts)}
+
+
+def share(pts: list[dict]) -> dict:
+    """The runs of ``pts`` within :data:`TOLERANCE` of λ_lin: count, share, Wilson 95 %."""
+    from simulate import wilson_interval
+
+    k, n = sum(p["matches"] == "lambda_lin" for p in pts), len(pts)
+    return {
+        "at": k,
+        "runs": n,
+        "share": k / n if n else None,
+        "wilson95": list(wilson_interval(k, n)),
+    }
+
+
+def compare(a: list[dict], b: list[dict]) -> dict:
+    """Is the share at λ_lin of the runs ``a`` different from that of ``b``?
+
+    ``fisher_p``: Fisher's exact test (two-sided) on the pooled 2 x 2 table;
+    ``difference`` of the shares with Newcombe's interval (his method 10, from the
+    two Wilson intervals); ``cmh_p``: the Cochran-Mantel-Haenszel test stratified by
+    tube length (no continuity correction), which does not assume that the share is
+    the same at every length.  Both groups must hold runs at the same lengths.
+    """
+    from scipy.stats import chi2, fisher_exact
+
+    sa, sb = share(a), share(b)
+    (k1, n1), (k2, n2) = (sa["at"], sa["runs"]), (sb["at"], sb["runs"])
+    fisher = fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue if n1 and n2 else None
+    out = {"a": sa, "b": sb, "fisher_p": fisher, "difference": None, "newcombe95": None}
+    if n1 and n2:
+        (p1, (l1, u1)), (p2, (l2, u2)) = (
+            (sa["share"], sa["wilson95"]),
+            (sb["share"], sb["wilson95"]),
+        )
+        d = p1 - p2
+        out["difference"] = d
+        out["newcombe95"] = [
+            d - ((p1 - l1) ** 2 + (u2 - p2) ** 2) ** 0.5,
+            d + ((u1 - p1) ** 2 + (p2 - l2) ** 2) ** 0.5,
+        ]
+    # Cochran-Mantel-Haenszel over the lengths (strata)
+    top = expected = variance = 0.0
+    for L in sorted({p["length_over_lambda_lin"] for p in a + b}):
+        x = [p["matches"] == "lambda_lin" for p in a if p["length_over_lambda_lin"] == L]
+        y = [p["matches"] == "lambda_lin" for p in b if p["length_over_lambda_lin"] == L]
+        n_a, n_b, m = len(x), len(y), sum(x) + sum(y)
+        N = n_a + n_b
+        if N < 2 or not n_a or not n_b:
+            continue
+        top += sum(x)
+        expected += n_a * m / N
+        variance += n_a * n_b * m * (N - m) / (N**2 * (N - 1))
+    stat = (top - expected) ** 2 / variance if variance > 0 else None
+    out["cmh_chi2"] = stat
+    out["cmh_p"] = float(chi2.sf(stat, 1)) if stat is not None else None
+    return out
+
+
+def comparisons(boundaries: dict) -> dict:
+    """The share at λ_lin over L >= 1.5 λ_lin, closed and periodic each against sealed."""
+    long = {
+        b: [p for p in d["runs"] if p["length_over_lambda_lin"] >= 1.5]
+        for b, d in boundaries.items()
+    }
+    return {
+        f"{x}_vs_sealed": compare(long[x], long["sealed"])
+        for x in ("closed", "periodic")
+        if x in long and "sealed" in long
+    }
+
+
 def plot(data: dict, out: Path) -> list[Path]:
-    """Three panels, one per boundary; returns the files written."""
+    """Three panels of runs, one per boundary, over the share at λ_lin against L;
+    returns the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -200,16 +282,23 @@ def plot(data: dict, out: Path) -> list[Path]:
         "periodic": "B  periodic",
         "sealed": "C  sealed (no flux)",
     }
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=True, constrained_layout=True)
+    fig = plt.figure(figsize=(13, 8), constrained_layout=True)
+    grid = fig.add_gridspec(2, 3, height_ratios=[1.25, 1])
+    axes = [fig.add_subplot(grid[0, i]) for i in range(3)]
+    for ax in axes[1:]:
+        ax.sharey(axes[0])
     lengths = data["protocol"]["lengths"]
     x = np.linspace(0, max(lengths) * 1.05, 50)
+    seeds = data["protocol"]["seeds"]
     for ax, (boundary, d) in zip(axes, data["boundaries"].items(), strict=True):
         L = np.array([p["length_over_lambda_lin"] for p in d["runs"]])
         lam = np.array([p["wave_size_over_lambda_lin"] for p in d["runs"]])
-        seeds = np.array([p["seed"] for p in d["runs"]])
-        jitter = 0.03 * (seeds - np.mean(data["protocol"]["seeds"]))
-        ax.plot(L + jitter, lam, "o", ms=4, alpha=0.8, label="one run")
+        seed = np.array([p["seed"] for p in d["runs"]])
+        # the seeds of one length side by side over ± 0.08 λ_lin
+        jitter = 0.16 * ((seed - min(seeds)) / (len(seeds) - 1) - 0.5) if len(seeds) > 1 else 0
+        ax.plot(L + jitter, lam, "o", ms=2.5, alpha=0.6, label="one run")
         ax.axhline(1.0, color="k", ls=":", lw=1, label="λ_lin")
+        ax.fill_between(x, 1 - TOLERANCE, 1 + TOLERANCE, color="0.85", lw=0, zorder=0)
         ax.plot(x, x, color="C3", lw=0.8, label="λ = L")
         ax.plot(x, x / 2, color="C2", lw=0.8, ls="--", label="λ = L/2")
         c = d["counts_L_ge_1.5"]
@@ -223,6 +312,41 @@ def plot(data: dict, out: Path) -> list[Path]:
         ax.set_ylim(0, max(4.2, 1.05 * lam.max() if lam.size else 0))
     axes[0].set_ylabel("wave size λ / λ_lin")
     axes[0].legend(fontsize=8, loc="upper left")
+
+    ax = fig.add_subplot(grid[1, :])
+    offsets = {"closed": -0.03, "periodic": 0.0, "sealed": 0.03}
+    for boundary, d in data["boundaries"].items():
+        rows = d["by_length"]
+        Ls = np.array([r["length_over_lambda_lin"] for r in rows]) + offsets.get(boundary, 0)
+        share_ = np.array([r["at_lambda_lin"]["share"] for r in rows], dtype=float)
+        lo, hi = np.array([r["at_lambda_lin"]["wilson95"] for r in rows]).T
+        tot = d["at_lambda_lin_L_ge_1.5"]
+        ax.errorbar(
+            Ls,
+            share_,
+            yerr=[share_ - lo, hi - share_],
+            fmt="o-",
+            ms=4,
+            capsize=2,
+            lw=1,
+            label=f"{boundary}: L ≥ 1.5 λ_lin {100 * tot['share']:.0f} % "
+            f"[{100 * tot['wilson95'][0]:.0f}, {100 * tot['wilson95'][1]:.0f}]",
+        )
+    cmp_ = data.get("comparisons", {}).get("closed_vs_sealed")
+    note = ""
+    if cmp_ and cmp_["fisher_p"] is not None:
+        note = (
+            f"; closed − sealed (L ≥ 1.5): {100 * cmp_['difference']:+.0f} points "
+            f"[{100 * cmp_['newcombe95'][0]:+.0f}, {100 * cmp_['newcombe95'][1]:+.0f}], "
+            f"Fisher p = {cmp_['fisher_p']:.1e}"
+        )
+    ax.axvline(1.5, color="0.6", lw=0.8, ls=":")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlim(0, x[-1])
+    ax.set_xlabel("tube length L / λ_lin")
+    ax.set_ylabel(f"share within {TOLERANCE:.0%} of λ_lin")
+    ax.set_title(f"D  runs at λ_lin, Wilson 95 % intervals{note}", fontsize=9)
+    ax.legend(fontsize=8)
     p = data["protocol"]
     fig.suptitle(
         f"Fig 2: {len(p['seeds'])} seeds per length, noise 0.01, {p['periods']} periods, "
@@ -267,10 +391,19 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "boundaries": collect(runs),
     }
+    data["comparisons"] = comparisons(data["boundaries"])
     write_data(path, data)
     paths = plot(data, args.output)
     for boundary, d in data["boundaries"].items():
         print(f"{boundary}: all {d['counts_all']}, L >= 1.5 lambda_lin {d['counts_L_ge_1.5']}")
+        a = d["at_lambda_lin_L_ge_1.5"]
+        lo, hi = a["wilson95"]
+        print(f"  at lambda_lin, L >= 1.5: {a['at']}/{a['runs']} [{lo:.3f}, {hi:.3f}]")
+    for name, c in data["comparisons"].items():
+        print(
+            f"{name}: difference {c['difference']}, Newcombe {c['newcombe95']}, "
+            f"Fisher p {c['fisher_p']}, CMH p {c['cmh_p']}"
+        )
     print(f"wrote {', '.join(map(str, paths))} and {path}; simulations {wall} s")
     return 0
 

@@ -300,8 +300,11 @@ def plot(data: dict, out: Path) -> list[Path]:
     seeds = max(1, p.get("seeds", 1))
     for b, mk, col, lab in (("periodic", "o", "C0", "periodic"), ("closed", "D", "C3", "closed")):
         pts = [r for r in data["runs"] if r["boundary"] == b and r["status"] == "ok"]
-        # seeds side by side (± 0.12 λ_lin), so that equal outcomes stay countable
-        jitter = [0.24 * ((r["seed"] % 100) / max(1, seeds - 1) - 0.5) for r in pts]
+        # seeds side by side (± 0.12 λ_lin), so that equal outcomes stay countable; a
+        # closed run's seed is its length's index + 100 x its seed set
+        rank = [r["seed"] if b == "periodic" else r["seed"] // 100 for r in pts]
+        count = seeds if b == "periodic" else len(p["closed_seeds"])
+        jitter = [0.24 * (k / (count - 1) - 0.5) if count > 1 else 0 for k in rank]
         ax.plot(
             [r["final_length_over_lambda_lin"] + j for r, j in zip(pts, jitter, strict=True)],
             [r["wave_size_over_lambda_lin"] for r in pts],

@@ -66,17 +66,24 @@ WINDOW = 10
 STABLE_TOL = 0.10
 
 
-def protocol(quick: bool) -> dict:
-    """The grid of flows [m^3/s], seeds, periods and grid points of the full or quick figure."""
+#: The full grid (issue 14 §4: twice as fine in both axes as the first 5 x 6):
+#: J_net from 0 to 2e-13 m^3/s in 9 steps of 0.25e-13, J_osc from 0 to 6e-13 in 11
+#: of 0.6e-13 (from their decimal spelling, so each value is the float it reads as).
+J_NET = [float(f"{x:g}e-13") for x in np.linspace(0.0, 2.0, 9)]
+J_OSC = [float(f"{x:g}e-13") for x in np.linspace(0.0, 6.0, 11)]
+#: Seeds per point of the full figure.
+SEEDS = 5
+
+
+def protocol(quick: bool, *, seeds: int | None = None) -> dict:
+    """The grid of flows [m^3/s], seeds, periods and grid points of the full or quick
+    figure; ``seeds`` (seeds 0 .. seeds-1) replaces the default."""
     if quick:
-        return {"J_net": [0.0, 2e-13], "J_osc": [0.0, 6e-13], "seeds": [0], "periods": 15, "n": 64}
-    return {
-        "J_net": [0.0, 0.5e-13, 1e-13, 1.5e-13, 2e-13],
-        "J_osc": [0.0, 1.2e-13, 2.4e-13, 3.6e-13, 4.8e-13, 6e-13],
-        "seeds": [0, 1],
-        "periods": 80,
-        "n": 128,
-    }
+        proto = {"J_net": [0.0, 2e-13], "J_osc": [0.0, 6e-13], "seeds": 1, "periods": 15, "n": 64}
+    else:
+        proto = {"J_net": J_NET, "J_osc": J_OSC, "seeds": SEEDS, "periods": 80, "n": 128}
+    proto["seeds"] = list(range(seeds or proto["seeds"]))
+    return proto
 
 
 def sweep(runs: Path, proto: dict, *, workers: int | None, progress: bool):
@@ -181,6 +188,9 @@ def collect(runs: Path, proto: dict) -> dict:
                     "J_osc_m3_per_s": jo,
                     "runs": len(pts),
                     "wave_size_mean": float(np.mean(sizes)) if sizes else None,
+                    "wave_size_median": float(np.median(sizes)) if sizes else None,
+                    # the spread over seeds (ddof 1: the seeds are a sample of starts)
+                    "wave_size_std": float(np.std(sizes, ddof=1)) if len(sizes) > 1 else None,
                     "wave_size_min": float(np.min(sizes)) if sizes else None,
                     "wave_size_max": float(np.max(sizes)) if sizes else None,
                     "settled_periods_mean": float(np.mean(settled)) if settled else None,
@@ -193,8 +203,40 @@ def collect(runs: Path, proto: dict) -> dict:
         "period_s": period,
         "lambda_lin_m": lam,
         "map": grid,
+        "correlations": correlations(points),
         "failed": failed,
         "runs": points,
+    }
+
+
+def correlations(points: list[dict]) -> dict:
+    """Spearman's rank correlations over the runs (coefficient, two-sided p): the wave
+    size against J_osc and against J_net, and the settling time against the wave
+    size (over the settled runs); with the median settling of the small (< 1.1
+    λ_lin), middle and large (>= 1.6 λ_lin) waves."""
+    from scipy.stats import spearmanr
+
+    def rho(x, y) -> dict:
+        if len(x) < 3 or len(set(x)) < 2 or len(set(y)) < 2:
+            return {"rho": None, "p": None, "runs": len(x)}
+        r = spearmanr(x, y)
+        return {"rho": float(r.statistic), "p": float(r.pvalue), "runs": len(x)}
+
+    size = [p["wave_size_over_lambda_lin"] for p in points]
+    settled = [p for p in points if p["settled_periods"] is not None]
+    bands = {"below_1.1": (0.0, 1.1), "1.1_to_1.6": (1.1, 1.6), "from_1.6": (1.6, np.inf)}
+    median = {}
+    for name, (lo, hi) in bands.items():
+        t = [p["settled_periods"] for p in settled if lo <= p["wave_size_over_lambda_lin"] < hi]
+        median[name] = {"runs": len(t), "median_periods": float(np.median(t)) if t else None}
+    return {
+        "wave_size_vs_J_osc": rho([p["J_osc_m3_per_s"] for p in points], size),
+        "wave_size_vs_J_net": rho([p["J_net_m3_per_s"] for p in points], size),
+        "settling_vs_wave_size": rho(
+            [p["wave_size_over_lambda_lin"] for p in settled],
+            [p["settled_periods"] for p in settled],
+        ),
+        "settling_median_by_wave_size": median,
     }
 
 
@@ -241,7 +283,7 @@ def plot(data: dict, out: Path) -> list[Path]:
                     f"{table[i, j]:.2f}",
                     ha="center",
                     va="center",
-                    fontsize=8,
+                    fontsize=8 if table.size <= 30 else 5.5,
                     color="w" if table[i, j] < np.nanmean(table) else "k",
                 )
     fig.colorbar(mesh, ax=ax, label="wave size λ / λ_lin (mean over seeds)")
@@ -319,10 +361,11 @@ def main(argv: list[str] | None = None) -> int:
         plot_only="redraw from the run index",
         runs="run directory (runs/fig5, quick: runs/fig5_quick)",
         workers=True,
+        seeds=f"seeds per point ({SEEDS}; quick: 1)",
     )
     args = parser.parse_args(argv)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    proto = protocol(args.quick)
+    proto = protocol(args.quick, seeds=args.seeds)
     runs = args.runs or ROOT / "runs" / ("fig5_quick" if args.quick else "fig5")
     wall = None
     if not args.plot_only:
@@ -358,6 +401,8 @@ def main(argv: list[str] | None = None) -> int:
     print("wave size / lambda_lin, rows J_net, columns J_osc", proto["J_osc"])
     for jn, row in zip(proto["J_net"], table, strict=True):
         print(f"  J_net={jn:.2g}: " + " ".join(f"{v:5.2f}" for v in row))
+    for name, c in data["correlations"].items():
+        print(f"{name}: {c}")
     print(f"failed: {len(data['failed'])}")
     print(f"wrote {', '.join(map(str, paths))} and {path}; simulations {wall} s")
     return 0

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .scripts import FIGURES, run_quick
+from .scripts import FIGURES, load, run_quick
 
 sys.path.insert(0, str(FIGURES))
 
@@ -84,3 +84,45 @@ def test_delay_fit_recovers_a_square_root_law():
     assert fit["L_lim_intercept"] == pytest.approx(6.254, abs=1e-9)
     assert fit["C_per_sqrt_rate"] == pytest.approx(12, rel=1e-9)
     assert fit["exponent_of_L_split_minus_continuation"] == pytest.approx(0.5, abs=1e-3)
+
+
+def test_the_distributions_count_waves_per_length_and_amplitude():
+    fig4 = load("fig4_growth")
+    runs = [
+        {"boundary": "periodic", "status": "ok", "final_length_over_lambda_lin": 7.0,
+         "n_waves": n, "split": {"n_waves_after": n} if n > 1 else None}
+        for n in (9, 9, 5, 1)
+    ] + [{"boundary": "closed", "status": "ok", "final_length_over_lambda_lin": 7.0,
+          "n_waves": 7, "split": None}]  # fmt: skip
+    study = [
+        {"status": "ok", "added_noise": a, "L_split_over_lambda_lin": L, "n_waves_after": n,
+         "n_waves": n}
+        for a, L, n in ((0.0, 7.9, 9), (1e-3, 6.6, 6), (1e-3, 6.7, 7), (1e-3, 6.8, 6))
+    ]  # fmt: skip
+    d = fig4.distributions(runs, study)
+    (row,) = d["periodic_by_length"]  # the closed run is not counted
+    assert (row["runs"], row["one_wave"], row["split"]) == (4, 1, 3)
+    assert row["n_waves"] == {"1": 1, "5": 1, "9": 2}
+    assert row["n_waves_after_split"] == {"5": 1, "9": 2}
+    lo, hi = row["one_wave_wilson95"]
+    assert lo < 0.25 < hi
+    assert d["fig4_n_waves_after_split"] == {"5": 1, "9": 2}
+    none, some = d["study_by_amplitude"]
+    assert none["added_noise"] == 0.0 and none["n_waves_after_split"] == {"9": 1}
+    assert some["n_waves_after_split"] == {"6": 2, "7": 1}
+    assert some["L_split_median"] == pytest.approx(6.7)
+    assert (some["L_split_min"], some["L_split_max"]) == (6.6, 6.8)
+
+
+def test_groups_batch_seeds_and_split_large_groups():
+    specs = [
+        growth_runs.spec("fig4", "periodic", L, 0.02, 200, seed, growth_runs.TRAVELLING)
+        for L in (3.0, 5.0)
+        for seed in range(10)
+    ]
+    groups = growth_runs.groups(specs, size=8)
+    # per length 10 seeds: a batch of 8 and one of 2, the longest growth first
+    assert [len(g) for g in groups] == [8, 8, 2, 2]
+    assert {s["final"] for s in groups[0]} == {5.0}
+    for g in groups:
+        assert len({s["final"] for s in g}) == 1

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from .scripts import load, run_quick
 
@@ -60,3 +61,23 @@ def test_settling_of_a_wave_that_lengthens():
     # a pattern that never changes is stable from the first window
     st = fig5.settling(0.05 * long, t, T, L, 1.0)
     assert st["settled_periods"] == 10.0
+
+
+def test_correlations_are_spearman_ranks():
+    fig5 = _load()
+    # the wave size rises with J_osc, falls with J_net (a monotone map of J_osc);
+    # settling rises with the wave size
+    pts = [
+        {"J_osc_m3_per_s": jo, "J_net_m3_per_s": -jo**3, "wave_size_over_lambda_lin": 0.5 + jo,
+         "settled_periods": 20 + 10 * jo}
+        for jo in (0.0, 0.3, 1.0, 1.2, 2.0)
+    ]  # fmt: skip
+    c = fig5.correlations(pts)
+    # perfectly ordered ranks: |rho| = 1 up to the round-off of scipy's ranking
+    assert c["wave_size_vs_J_osc"]["rho"] == pytest.approx(1.0, abs=1e-12)
+    assert c["wave_size_vs_J_net"]["rho"] == pytest.approx(-1.0, abs=1e-12)
+    assert c["settling_vs_wave_size"]["rho"] == pytest.approx(1.0, abs=1e-12)
+    assert c["settling_vs_wave_size"]["runs"] == 5
+    bands = c["settling_median_by_wave_size"]
+    assert bands["below_1.1"] == {"runs": 2, "median_periods": 21.5}  # sizes 0.5 and 0.8
+    assert bands["1.1_to_1.6"]["runs"] == 1 and bands["from_1.6"]["runs"] == 2

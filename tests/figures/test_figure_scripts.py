@@ -32,6 +32,14 @@ def test_fig2_quick(tmp_path):
             assert run["wave_size_over_lambda_lin"] > 0
     # the grid follows the length: 32 points per lambda_lin in the quick mode
     assert {r["n"] for r in data["boundaries"]["closed"]["runs"]} == {32, 64}
+    # per length, the share at lambda_lin and its Wilson interval, which holds it
+    for d in data["boundaries"].values():
+        assert [r["length_over_lambda_lin"] for r in d["by_length"]] == [1.0, 2.0]
+        for r in d["by_length"]:
+            a = r["at_lambda_lin"]
+            assert a["runs"] == 1 and a["at"] == r["lambda_lin"]
+            assert a["wilson95"][0] <= a["share"] <= a["wilson95"][1]
+    assert set(data["comparisons"]) == {"closed_vs_sealed", "periodic_vs_sealed"}
     # --plot-only redraws from the indices, keeping the measured wall time
     again = _quick("fig2_wave_size", tmp_path, "--plot-only")
     assert again["wall_s"] == data["wall_s"]
@@ -79,6 +87,45 @@ def test_settling_of_a_pattern_that_switches():
     assert st["classes"][-1] == "two-antisymmetric"
     assert st["changes"] == 1
     assert 30 < st["settled_periods"] < 40
+
+
+def _runs(at: list[int], of: list[int], lengths: list[float]) -> list[dict]:
+    """Fig 2 run entries: ``at[i]`` of ``of[i]`` runs at λ_lin at ``lengths[i]``."""
+    out = []
+    for k, n, L in zip(at, of, lengths, strict=True):
+        out += [{"length_over_lambda_lin": L, "matches": "lambda_lin"}] * k
+        out += [{"length_over_lambda_lin": L, "matches": "L/2"}] * (n - k)
+    return out
+
+
+def test_fig2_share_difference_against_newcombe():
+    """Newcombe (Stat. Med. 17, 873, 1998), Table II, example (a): 56/70 against 48/80,
+    difference 0.2000, his method 10 (from Wilson intervals) 0.0524 to 0.3339."""
+    fig2 = _load("fig2_wave_size")
+    c = fig2.compare(_runs([56], [70], [2.0]), _runs([48], [80], [2.0]))
+    assert c["difference"] == pytest.approx(0.2, abs=1e-12)
+    assert c["newcombe95"] == pytest.approx([0.0524, 0.3339], abs=5e-5)  # his 4 decimals
+    from scipy.stats import chi2_contingency, fisher_exact
+
+    table = [[56, 14], [48, 32]]
+    assert c["fisher_p"] == pytest.approx(fisher_exact(table).pvalue, rel=1e-12)
+    # one stratum: the Mantel-Haenszel statistic is (N - 1)/N times Pearson's chi-square
+    pearson = chi2_contingency(table, correction=False).statistic
+    assert c["cmh_chi2"] == pytest.approx(pearson * 149 / 150, rel=1e-12)
+
+
+def test_fig2_stratified_test_sees_a_difference_at_every_length():
+    """Two lengths, a at λ_lin far more often than b at each: both tests reject; equal
+    groups give a share difference of 0 and no evidence."""
+    fig2 = _load("fig2_wave_size")
+    a = _runs([18, 15], [20, 20], [2.0, 3.0])
+    b = _runs([6, 3], [20, 20], [2.0, 3.0])
+    c = fig2.compare(a, b)
+    assert c["a"]["at"] == 33 and c["b"]["runs"] == 40
+    assert c["fisher_p"] < 1e-6 and c["cmh_p"] < 1e-6
+    assert c["newcombe95"][0] > 0
+    same = fig2.compare(a, a)
+    assert same["difference"] == 0 and same["fisher_p"] == 1 and same["cmh_chi2"] == 0
 
 
 def test_fig2_references():
