@@ -1,37 +1,48 @@
-r"""Fig 4 of Julien & Alim (PNAS 2018): growing tubes, and L_lim against the growth rate.
+r"""Fig 4 of Julien & Alim (PNAS 2018): growing tubes, L_lim against the growth rate,
+and the number of waves after the split against the noise.
 
 What it shows
     (A) Fig 4: the wave size λ/λ_lin (the paper's definition, the dominant
     spatial frequency of the radius over the last ten periods,
     :mod:`simulate.runs.analysis`) of tubes grown linearly from 0.2 λ_lin to a final
-    length L and run on 200 periods there, periodic (scene ``fig4_growth``) and
-    closed (``fig4_growth_closed``), one point per run; λ_lin, λ = L and the
-    continuation's scaling limit L_lim = 6.254 λ_lin (``docs/travelling_waves.md``)
-    drawn.  (B) L_lim from growth: a periodic tube grown without stopping at
-    several rates; the length at which the single wave splits (its dominant
-    mode leaves 1) against the rate, with the delayed-bifurcation law
-    L_split − L_lim ∝ rate^(1/2).  (C) For those runs, the deviation from a
-    travelling wave (:func:`tw_residual`) against L: it decays while the wave
-    is stable and grows past L_lim.
+    length L and run on 200 periods there, periodic (scene ``fig4_growth``,
+    :data:`SEEDS` seeds per length) and closed (``fig4_growth_closed``), one
+    point per run; λ_lin, λ = L and the continuation's scaling limit
+    L_lim = 6.254 λ_lin (``docs/travelling_waves.md``) drawn.  (B) L_lim from
+    growth: a periodic tube grown without stopping at several rates; the length
+    at which the single wave splits (its dominant mode leaves 1) against the
+    rate, with the delayed-bifurcation law L_split − L_lim ∝ rate^(1/2).  (C)
+    For those runs, the deviation from a travelling wave (:func:`tw_residual`)
+    against L: it decays while the wave is stable and grows past L_lim.  (D) The
+    number of waves after the split: the wave grown to 6 λ_lin (stable, below
+    L_lim) is saved and grown on to 9 λ_lin from that state plus noise of
+    standard deviation 1e-5 to 1e-2 on both fields (:data:`STUDY`), against that
+    amplitude; beside it the splits of the Fig 4 runs of (A).
 
 Protocol (``docs/fig4.md`` gives the measurements behind each choice)
     One growth rate for every final length, :data:`RATE` λ_lin per linear
     period (0.2 → 8 λ_lin in 390 periods), then :data:`TAIL` periods at the
     final length.  n = 8 points at 0.2 λ_lin, doubled with the length (20 to
     40 points per λ_lin); ``cutoff_fraction = 0.25``.  Periodic tubes start
-    from the linear travelling mode 1 (amplitude 0.01): a radius-only noise
-    start keeps only mode 1 under the cut-off at 0.2 λ_lin, a mirror-symmetric
-    standing wave that the dynamics never leave (up to discretisation
-    round-off), so the seed is recorded but changes nothing.  Closed tubes
-    start from noise 0.01 (modes 1 and 2 pass the cut-off: not symmetric),
-    seed = the run's index.
+    from the linear travelling mode 1 (amplitude 0.01) plus noise of standard
+    deviation :data:`NOISE` on ε *and* c (``[initial] added_noise``), seeds 0 to
+    7: a radius-only noise start keeps only mode 1 under the cut-off at
+    0.2 λ_lin, a mirror-symmetric standing wave that the dynamics never leave
+    (up to discretisation round-off); the added noise on both fields is not
+    symmetric, but under the cut-off it too lives on mode 1 alone at 0.2 λ_lin.
+    Closed tubes start from noise 0.01 (modes 1 and 2 pass the cut-off: not
+    symmetric), seed = the run's index (+ 100 for the second seed).  The noise
+    study (D) starts from the saved state (``[initial] state``) of the
+    noise-free travelling start grown to 6 λ_lin, with noise on its first 32
+    modes (all kept by the cut-off there) and 256 points.
 
 Command
-    ``python figures/fig4_growth.py [--workers 2]`` runs (or completes: one JSON
-    per run in ``runs/fig4``, a rerun skips finished runs) and writes
-    ``fig4_growth.json``, ``.png`` and ``.pdf`` beside this script;
-    ``--plot-only`` redraws from the JSON; ``--quick`` (short, fast growth) is
-    what the test runs.  Wall times: ``docs/fig4.md``.
+    ``python figures/fig4_growth.py [--workers 2] [--seeds 8]`` runs (or
+    completes: one JSON per run in ``runs/fig4``, a rerun skips finished runs;
+    the seeds of one length run as one batch) and writes ``fig4_growth.json``,
+    ``.png`` and ``.pdf`` beside this script; ``--only fig4|rate|noise`` runs
+    one part; ``--plot-only`` redraws from the JSON; ``--quick`` (short, fast
+    growth, 2 seeds) is what the test runs.  Wall times: ``docs/fig4.md``.
 """
 
 from __future__ import annotations
