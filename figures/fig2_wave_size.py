@@ -220,8 +220,11 @@ def compare(a: list[dict], b: list[dict]) -> dict:
     two Wilson intervals); ``cmh_p``: the Cochran-Mantel-Haenszel test stratified by
     tube length (no continuity correction), which does not assume that the share is
     the same at every length.  Both groups must hold runs at the same lengths.
+    The share depends on the :data:`TOLERANCE`; the wave sizes themselves do not:
+    their medians and the Mann-Whitney U test (two-sided, ``mannwhitney_p``) of
+    one group's sizes against the other's.
     """
-    from scipy.stats import chi2, fisher_exact
+    from scipy.stats import chi2, fisher_exact, mannwhitneyu
 
     sa, sb = share(a), share(b)
     (k1, n1), (k2, n2) = (sa["at"], sa["runs"]), (sb["at"], sb["runs"])
@@ -253,6 +256,9 @@ def compare(a: list[dict], b: list[dict]) -> dict:
     stat = (top - expected) ** 2 / variance if variance > 0 else None
     out["cmh_chi2"] = stat
     out["cmh_p"] = float(chi2.sf(stat, 1)) if stat is not None else None
+    x, y = ([p["wave_size_over_lambda_lin"] for p in g] for g in (a, b))
+    out["median_wave_size"] = [float(np.median(x)), float(np.median(y))] if x and y else None
+    out["mannwhitney_p"] = float(mannwhitneyu(x, y).pvalue) if x and y else None
     return out
 
 

@@ -90,11 +90,14 @@ def test_settling_of_a_pattern_that_switches():
 
 
 def _runs(at: list[int], of: list[int], lengths: list[float]) -> list[dict]:
-    """Fig 2 run entries: ``at[i]`` of ``of[i]`` runs at λ_lin at ``lengths[i]``."""
+    """Fig 2 run entries: ``at[i]`` of ``of[i]`` runs at λ_lin (size 1) at ``lengths[i]``,
+    the others at L/2."""
     out = []
     for k, n, L in zip(at, of, lengths, strict=True):
-        out += [{"length_over_lambda_lin": L, "matches": "lambda_lin"}] * k
-        out += [{"length_over_lambda_lin": L, "matches": "L/2"}] * (n - k)
+        out += [{"length_over_lambda_lin": L, "matches": "lambda_lin",
+                 "wave_size_over_lambda_lin": 1.0}] * k  # fmt: skip
+        out += [{"length_over_lambda_lin": L, "matches": "L/2",
+                 "wave_size_over_lambda_lin": L / 2}] * (n - k)  # fmt: skip
     return out
 
 
@@ -126,6 +129,14 @@ def test_fig2_stratified_test_sees_a_difference_at_every_length():
     assert c["newcombe95"][0] > 0
     same = fig2.compare(a, a)
     assert same["difference"] == 0 and same["fisher_p"] == 1 and same["cmh_chi2"] == 0
+    # the sizes: a has 35 of 40 at 1.0 (L/2 = 1 at L = 2), b 23, and 17 at L/2 = 1.5
+    assert c["median_wave_size"] == [1.0, 1.0]
+    from scipy.stats import mannwhitneyu
+
+    x = [p["wave_size_over_lambda_lin"] for p in a]
+    y = [p["wave_size_over_lambda_lin"] for p in b]
+    assert c["mannwhitney_p"] == pytest.approx(mannwhitneyu(x, y).pvalue, rel=1e-12)
+    assert same["mannwhitney_p"] == pytest.approx(1.0)
 
 
 def test_fig2_references():

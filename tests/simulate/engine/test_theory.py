@@ -186,9 +186,14 @@ def test_volume_is_conserved_to_round_off_in_periodic_tubes(method):
 
 
 CLOSED_FINDING = (
-    "open finding: with the Methods' closed ends (radius and concentration held, flux free) "
-    "seeds 0-2 give wave sizes 0.90, 1.51, 1.51 lambda_lin (median 1.51), not within 25 %; "
-    "with sealed ends (no flux) the same seeds give 0.69, 1.01, 1.10 (median 1.01)"
+    "with the Methods' closed ends (radius and concentration held, flux free) seeds 0-2 "
+    "give wave sizes 0.90, 1.51, 1.51 lambda_lin after 60 periods (median 1.51), not within "
+    "25 %; with sealed ends (no flux) 0.69, 1.01, 1.10 (median 1.01).  Fig 2 at 20 seeds and "
+    "200 periods (figures/fig2_wave_size.json) settles it as a difference of share, not a "
+    "missing bound: at L >= 1.5 lambda_lin closed ends are within 25 % of lambda_lin in 71 % "
+    "[64, 78] of 160 runs, sealed in 99 % [97, 100] (Fisher p = 2e-14), closed waves are "
+    "longer (median 1.14 against 0.98, at most 1.69), and at L = 3.05 seeds 0-2 reach 0.88, "
+    "1.02, 1.02 by 200 periods: the closed ends approach lambda_lin more slowly and less often"
 )
 
 
@@ -197,7 +202,9 @@ CLOSED_FINDING = (
     ["sealed", pytest.param("closed", marks=pytest.mark.xfail(strict=True, reason=CLOSED_FINDING))],
 )
 def test_bounded_tube_wave_size_near_lambda_lin(boundary):
-    # L = 3 lambda_lin, 60 periods, saturated pattern: median over three seeds.
+    # L = 3 lambda_lin, 60 periods, saturated pattern: median over three seeds.  The
+    # closed case fails at 60 periods (strict xfail: it must go on failing); the
+    # 200-period statistics behind it are in CLOSED_FINDING.
     sizes = []
     for seed in range(3):
         sc = load_scene("fig2_closed", [f"initial.seed={seed}", f'tube.boundary="{boundary}"'])
