@@ -63,6 +63,7 @@ sys.path.insert(0, str(HERE))
 from fig4_noise import (  # noqa: E402  (beside this script)
     added_noise_of,
     base_spec,
+    delay_vs_noise,
     distributions,
     plot_noise_study,
     study_row,
@@ -373,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
             "noise_study": study,
             "statistics": distributions(runs_rows, study),
         }
+        period = next((r["period_s"] for r in recs.values() if r.get("period_s")), None)
+        data["noise_delay_fit"] = delay_vs_noise(study, proto["rate"], period) if period else None
         data["delay_fit"] = delay_fit(rates)
         write_data(path, data)
     paths = plot(data, args.output)
@@ -399,6 +402,7 @@ def main(argv: list[str] | None = None) -> int:
             f"noise {d['added_noise']:g}: {d['split']}/{d['runs']} split, median at "
             f"{d['L_split_median']}, waves after {d['n_waves_after_split']}"
         )
+    print(f"split delay against the noise: {data.get('noise_delay_fit')}")
     print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0
 

@@ -14,11 +14,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from growth_runs import TRAVELLING, spec
+from growth_runs import L_LIM_CONTINUATION, TRAVELLING, spec
 
 __all__ = [
     "added_noise_of",
     "base_spec",
+    "delay_vs_noise",
     "distributions",
     "plot_noise_study",
     "study_row",
@@ -97,10 +98,62 @@ def distributions(runs: list[dict], study: list[dict]) -> dict:
             "n_waves_final": waves_table(pts, "n_waves"),
         })  # fmt: skip
     splits = [r["split"] for r in periodic if r["split"]]
+    by_seed: dict[str, dict] = {}
+    for r in ok:
+        if r["added_noise"]:
+            by_seed.setdefault(str(r["seed"]), {})[f"{r['added_noise']:g}"] = r["n_waves_after"]
+    small = [{a: n for a, n in v.items() if float(a) <= LINEAR_NOISE} for v in by_seed.values()]
     return {
         "periodic_by_length": per_length,
         "fig4_n_waves_after_split": waves_table(splits, "n_waves_after"),
         "study_by_amplitude": amps,
+        "study_by_seed": by_seed,
+        "seeds_with_one_count_up_to_linear_noise": sum(len(set(v.values())) == 1 for v in small),
+    }
+
+
+#: The largest added noise the slow-passage law is fitted to (:func:`delay_vs_noise`):
+#: with 1e-2 the wave splits 0.2-0.6 λ_lin past L_lim, sooner than the law's linear
+#: growth from that level gives (it assumes a small perturbation near L_lim).
+LINEAR_NOISE = 1e-3
+
+
+def delay_vs_noise(study: list[dict], rate: float, period_s: float) -> dict | None:
+    r"""The slow-passage law fitted to the noise study: the delay past L_lim of a
+    perturbation of size δ growing at :math:`\sigma'(L-L_{lim})` is
+    :math:`\Delta L^2 = (2v/\sigma')\ln(A/\delta)`, so :math:`\Delta L^2` is linear in
+    :math:`\ln\delta` with slope :math:`-2v/\sigma'`.
+
+    Least squares of (L_split − L_lim)² on ln δ over the runs with
+    0 < δ <= :data:`LINEAR_NOISE` (``rate`` in λ_lin per period of ``period_s``);
+    returns the slope, ``sigma_prime_per_s_per_lambda`` = −2v/slope and its
+    standard error (propagated from the slope's), or None with fewer than three
+    runs at two amplitudes.
+    """
+    pts = [
+        (r["added_noise"], r["L_split_over_lambda_lin"])
+        for r in study
+        if r["status"] == "ok" and r["L_split_over_lambda_lin"]
+        and 0 < r["added_noise"] <= LINEAR_NOISE
+    ]  # fmt: skip
+    if len(pts) < 3 or len({a for a, _ in pts}) < 2:
+        return None
+    delta, L = np.array(pts).T
+    x, y = np.log(delta), (L - L_LIM_CONTINUATION) ** 2
+    A = np.stack([np.ones_like(x), x], axis=1)
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    dof = len(x) - 2
+    s2 = float(np.sum((y - A @ coef) ** 2) / dof) if dof > 0 else float("nan")
+    se = float(np.sqrt(s2 * np.linalg.inv(A.T @ A)[1, 1]))
+    v = rate / period_s  # λ_lin per second
+    sigma = -2 * v / coef[1]
+    return {
+        "runs": len(x),
+        "slope_per_ln_noise": float(coef[1]),
+        "slope_se": se,
+        "sigma_prime_per_s_per_lambda": float(sigma),
+        "sigma_prime_se": float(abs(sigma) * se / abs(coef[1])),
+        "largest_noise": LINEAR_NOISE,
     }
 
 
@@ -127,19 +180,21 @@ def study_row(rec: dict) -> dict:
 
 def plot_noise_study(ax, data: dict) -> None:
     """Panel D: the number of waves after the split against the noise added to the
-    saved wave (marker area: runs), and the Fig 4 runs' own splits beside it."""
+    saved wave (marker area: the share of that amplitude's runs), and the Fig 4
+    runs' own splits beside it."""
     study = [r for r in data.get("noise_study", []) if r["status"] == "ok"]
     st = data["protocol"].get("study", {})
     floor = min([r["added_noise"] for r in study if r["added_noise"]] or [1e-5]) / 10
     for d in data.get("statistics", {}).get("study_by_amplitude", []):
         x = d["added_noise"] or floor
         for n, count in d["n_waves_after_split"].items():
-            ax.scatter(x, int(n), s=30 * count, color="C0", alpha=0.7)
+            ax.scatter(x, int(n), s=240 * count / d["runs"], color="C0", alpha=0.7)
             ax.annotate(str(count), (x, int(n)), fontsize=7, xytext=(6, -3),
                         textcoords="offset points")  # fmt: skip
     fig4 = data.get("statistics", {}).get("fig4_n_waves_after_split", {})
+    total = sum(fig4.values())
     for n, count in fig4.items():
-        ax.scatter(floor / 10, int(n), s=30 * count, color="C3", marker="s", alpha=0.7)
+        ax.scatter(floor / 10, int(n), s=240 * count / total, color="C3", marker="s", alpha=0.7)
         ax.annotate(str(count), (floor / 10, int(n)), fontsize=7, xytext=(6, -3),
                     textcoords="offset points")  # fmt: skip
     ax.set_xscale("log")
@@ -152,6 +207,6 @@ def plot_noise_study(ax, data: dict) -> None:
     ax.set_ylabel("waves after the split")
     ax.set_title(
         f"D  grown on from {st.get('start', '?')} to {st.get('final', '?')} λ_lin "
-        f"(area, number: runs; red: Fig 4 runs of A that split)",
+        "(number: runs; red: the Fig 4 runs of A)",
         fontsize=9,
     )
