@@ -1,40 +1,48 @@
 r"""Fig 2 of Julien & Alim (PNAS 2018): wave size λ against tube length L.
 
 What it shows
-    One point per run: the wave size λ (the inverse of the dominant spatial
+    (A-C) One point per run: the wave size λ (the inverse of the dominant spatial
     frequency of the radius, over the last ten periods; :mod:`simulate.runs.analysis`)
     against the tube length L, both in units of λ_lin, for three ends:
     (A) ``closed`` (the Methods: radius and concentration held at both ends,
     fluid free to cross them), (B) ``periodic``, and (C) ``sealed`` (no flux of
     fluid or chemical through the ends, what "closed" suggests physically).
-    Drawn for reference: λ = λ_lin (dotted), λ = L and λ = L/2.  Each run starts
-    from Gaussian noise of standard deviation 0.01 on the radius and runs 60
-    linear periods with finite differences (``numerics.method = "fd"``, the
-    paper's parameters otherwise) on ``numerics.n`` = 64 points per λ_lin
-    (rounded, even), so the grid spacing is the same for every length; the
-    noise is drawn on the first n/4 modes of the tube (``initial.noise_modes``;
-    32 at L = 2 λ_lin as in the shipped scenes), so its shortest wavelength,
-    4 grid spacings, is the same for every length too.
+    Drawn for reference: λ = λ_lin (dotted, with the ±25 % band), λ = L and
+    λ = L/2.  (D) Per boundary and length the share of runs within 25 % of
+    λ_lin, with Wilson 95 % intervals.  Each run starts from Gaussian noise of
+    standard deviation 0.01 on the radius and runs :data:`PERIODS` linear
+    periods with finite differences (``numerics.method = "fd"``, the paper's
+    parameters otherwise) on ``numerics.n`` = 64 points per λ_lin (rounded,
+    even), so the grid spacing is the same for every length; the noise is drawn
+    on the first n/4 modes of the tube (``initial.noise_modes``; 32 at L = 2
+    λ_lin as in the shipped scenes), so its shortest wavelength, 4 grid
+    spacings, is the same for every length too.
 
     The JSON records every run and, per boundary, how many runs sit within
     25 % of λ_lin, how many have λ within 25 % of L or else of L/2 (the wave
-    scales with the tube) and the rest, over all lengths and over L ≥ 1.5 λ_lin (where λ_lin
-    and L are told apart).
+    scales with the tube) and the rest, per length, over all lengths and over
+    L ≥ 1.5 λ_lin (where λ_lin and L are told apart), with the share at λ_lin
+    and its Wilson interval; and ``comparisons``: closed and periodic each
+    against sealed over L ≥ 1.5 λ_lin (:func:`compare`: Fisher's exact test,
+    Newcombe's interval of the difference, Cochran-Mantel-Haenszel by length,
+    the medians and a Mann-Whitney test of the wave sizes).
 
 Command
-    ``python figures/fig2_wave_size.py`` runs 12 lengths (0.5 to 4 λ_lin) x
-    3 seeds x 3 boundaries into ``runs/fig2/{closed,periodic,sealed}`` (the
-    ensemble machinery of :mod:`simulate.runs.ensemble`: resumable, one ``.npz`` per
-    run and an ``index.json``), then draws ``fig2_wave_size.png``/``.pdf`` and
+    ``python figures/fig2_wave_size.py [--workers 2] [--seeds 20] [--periods 200]``
+    runs 12 lengths (0.5 to 4 λ_lin) x :data:`SEEDS` seeds x 3 boundaries into
+    ``runs/fig2/{closed,periodic,sealed}`` (the ensemble machinery of
+    :mod:`simulate.runs.ensemble`: resumable, one ``.npz`` per run holding its
+    last ten periods, and an ``index.json``; the seeds of a length are
+    integrated together), then draws ``fig2_wave_size.png``/``.pdf`` and
     writes ``fig2_wave_size.json`` beside this script (``-o PATH`` elsewhere).
     ``--plot-only`` redraws from the indices; ``--quick`` (2 lengths, 1 seed,
     12 periods, 32 points per λ_lin) checks the plumbing for the tests.
 
 Runtime
-    Full: 108 runs, 66 s with ``--workers 1`` on a quiet machine (2026-12-13,
-    after dense output and the leaner right-hand side; 12.3 min before, with
-    the same 108 wave sizes); the time is in the JSON.  ``--quick`` about 5 s (10 s under load);
-    ``--plot-only`` about 4 s.
+    Full: 720 runs of 200 periods, 2146 s with ``--workers 2`` at ``nice 10``
+    on two cores shared with other jobs (load 8-12, 2026-12-16, JAX engine);
+    the time is in the JSON.  ``--quick`` about 10 s quiet (3 min under that
+    load: compilation); ``--plot-only`` about 4 s.
 """
 
 from __future__ import annotations

@@ -24,20 +24,23 @@ What it shows
     windows already differ counts as not settled (``settled_periods`` null).
 
 Command
-    ``python figures/fig5_imposed_flow.py [--workers 2]`` runs 5 J_net x 6 J_osc
-    x 2 seeds into ``runs/fig5`` (:mod:`simulate.runs.ensemble`: resumable, one
-    ``.npz`` per run and an ``index.json`` with the varied values), then draws
+    ``python figures/fig5_imposed_flow.py [--workers 2] [--seeds 5]`` runs 9 J_net
+    x 11 J_osc (:data:`J_NET`, :data:`J_OSC`) x :data:`SEEDS` seeds into
+    ``runs/fig5`` (:mod:`simulate.runs.ensemble`: resumable, one ``.npz`` per
+    run and an ``index.json`` with the varied values), then draws
     ``fig5_imposed_flow.png``/``.pdf`` and writes ``fig5_imposed_flow.json``
-    (every run, the map, the settling) beside this script (``-o PATH``
-    elsewhere).  ``--plot-only`` redraws from the index; ``--quick`` (2 x 2
-    grid, 1 seed, 15 periods, 64 points) checks the plumbing for the tests
-    (into ``runs/fig5_quick`` unless ``--runs``).
+    (every run, the map with the seeds' spread, the settling, Spearman's rank
+    correlations) beside this script (``-o PATH`` elsewhere).  ``--plot-only``
+    redraws from the index; ``--quick`` (2 x 2 grid, 1 seed, 15 periods, 64
+    points) checks the plumbing for the tests (into ``runs/fig5_quick`` unless
+    ``--runs``).
 
 Runtime
-    Full: 60 runs of 80 periods, 54 s with ``--workers 1`` on a quiet machine
-    (2026-12-13; 343 s before this session's stepper, with the same map), in the
-    JSON (``wall_s``).  ``--quick``: about 11 s (its test 8 s).
-    ``--plot-only`` (settling of 60 runs): 7 s.
+    Full: 495 runs of 80 periods, 151 s of simulation with ``--workers 2`` at
+    ``nice 10`` on two cores shared with other jobs (load 1-3, 2026-12-16, JAX
+    engine), ``wall_s`` in the JSON; ``docs/fig5.md``.  ``--quick``: about 11 s
+    quiet (its test 8 s).  ``--plot-only`` (settling of 495 runs, every frame
+    read): 2-3 min under load.
 """
 
 from __future__ import annotations
@@ -400,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     table = size_table(data)
     print("wave size / lambda_lin, rows J_net, columns J_osc", proto["J_osc"])
     for jn, row in zip(proto["J_net"], table, strict=True):
-        print(f"  J_net={jn:.2g}: " + " ".join(f"{v:5.2f}" for v in row))
+        print(f"  J_net={jn:.3g}: " + " ".join(f"{v:5.2f}" for v in row))
     for name, c in data["correlations"].items():
         print(f"{name}: {c}")
     print(f"failed: {len(data['failed'])}")
