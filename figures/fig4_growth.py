@@ -1,37 +1,48 @@
-r"""Fig 4 of Julien & Alim (PNAS 2018): growing tubes, and L_lim against the growth rate.
+r"""Fig 4 of Julien & Alim (PNAS 2018): growing tubes, L_lim against the growth rate,
+and the number of waves after the split against the noise.
 
 What it shows
     (A) Fig 4: the wave size λ/λ_lin (the paper's definition, the dominant
     spatial frequency of the radius over the last ten periods,
     :mod:`simulate.runs.analysis`) of tubes grown linearly from 0.2 λ_lin to a final
-    length L and run on 200 periods there, periodic (scene ``fig4_growth``) and
-    closed (``fig4_growth_closed``), one point per run; λ_lin, λ = L and the
-    continuation's scaling limit L_lim = 6.254 λ_lin (``docs/travelling_waves.md``)
-    drawn.  (B) L_lim from growth: a periodic tube grown without stopping at
-    several rates; the length at which the single wave splits (its dominant
-    mode leaves 1) against the rate, with the delayed-bifurcation law
-    L_split − L_lim ∝ rate^(1/2).  (C) For those runs, the deviation from a
-    travelling wave (:func:`tw_residual`) against L: it decays while the wave
-    is stable and grows past L_lim.
+    length L and run on 200 periods there, periodic (scene ``fig4_growth``,
+    :data:`SEEDS` seeds per length) and closed (``fig4_growth_closed``), one
+    point per run; λ_lin, λ = L and the continuation's scaling limit
+    L_lim = 6.254 λ_lin (``docs/travelling_waves.md``) drawn.  (B) L_lim from
+    growth: a periodic tube grown without stopping at several rates; the length
+    at which the single wave splits (its dominant mode leaves 1) against the
+    rate, with the delayed-bifurcation law L_split − L_lim ∝ rate^(1/2).  (C)
+    For those runs, the deviation from a travelling wave (:func:`tw_residual`)
+    against L: it decays while the wave is stable and grows past L_lim.  (D) The
+    number of waves after the split: the wave grown to 6 λ_lin (stable, below
+    L_lim) is saved and grown on to 9 λ_lin from that state plus noise of
+    standard deviation 1e-5 to 1e-2 on both fields (:data:`STUDY`), against that
+    amplitude; beside it the splits of the Fig 4 runs of (A).
 
 Protocol (``docs/fig4.md`` gives the measurements behind each choice)
     One growth rate for every final length, :data:`RATE` λ_lin per linear
     period (0.2 → 8 λ_lin in 390 periods), then :data:`TAIL` periods at the
     final length.  n = 8 points at 0.2 λ_lin, doubled with the length (20 to
     40 points per λ_lin); ``cutoff_fraction = 0.25``.  Periodic tubes start
-    from the linear travelling mode 1 (amplitude 0.01): a radius-only noise
-    start keeps only mode 1 under the cut-off at 0.2 λ_lin, a mirror-symmetric
-    standing wave that the dynamics never leave (up to discretisation
-    round-off), so the seed is recorded but changes nothing.  Closed tubes
-    start from noise 0.01 (modes 1 and 2 pass the cut-off: not symmetric),
-    seed = the run's index.
+    from the linear travelling mode 1 (amplitude 0.01) plus noise of standard
+    deviation :data:`NOISE` on ε *and* c (``[initial] added_noise``), seeds 0 to
+    7: a radius-only noise start keeps only mode 1 under the cut-off at
+    0.2 λ_lin, a mirror-symmetric standing wave that the dynamics never leave
+    (up to discretisation round-off); the added noise on both fields is not
+    symmetric, but under the cut-off it too lives on mode 1 alone at 0.2 λ_lin.
+    Closed tubes start from noise 0.01 (modes 1 and 2 pass the cut-off: not
+    symmetric), seed = the run's index (+ 100 for the second seed).  The noise
+    study (D) starts from the saved state (``[initial] state``) of the
+    noise-free travelling start grown to 6 λ_lin, with noise on its first 32
+    modes (all kept by the cut-off there) and 256 points.
 
 Command
-    ``python figures/fig4_growth.py [--workers 2]`` runs (or completes: one JSON
-    per run in ``runs/fig4``, a rerun skips finished runs) and writes
-    ``fig4_growth.json``, ``.png`` and ``.pdf`` beside this script;
-    ``--plot-only`` redraws from the JSON; ``--quick`` (short, fast growth) is
-    what the test runs.  Wall times: ``docs/fig4.md``.
+    ``python figures/fig4_growth.py [--workers 2] [--seeds 8]`` runs (or
+    completes: one JSON per run in ``runs/fig4``, a rerun skips finished runs;
+    the seeds of one length run as one batch) and writes ``fig4_growth.json``,
+    ``.png`` and ``.pdf`` beside this script; ``--only fig4|rate|noise`` runs
+    one part; ``--plot-only`` redraws from the JSON; ``--quick`` (short, fast
+    growth, 2 seeds) is what the test runs.  Wall times: ``docs/fig4.md``.
 """
 
 from __future__ import annotations
@@ -49,6 +60,15 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
+from fig4_noise import (  # noqa: E402  (beside this script)
+    added_noise_of,
+    base_spec,
+    delay_vs_noise,
+    distributions,
+    plot_noise_study,
+    study_row,
+    study_specs,
+)
 from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
 from growth_runs import (  # noqa: E402  (beside this script)
     BRANCH_END,
@@ -67,39 +87,78 @@ from growth_runs import (  # noqa: E402  (beside this script)
 RATE = 0.02
 #: Periods at the final length (the paper: "roughly 200").
 TAIL = 200
+#: Seeds per periodic final length, and the noise added on both fields on top of
+#: the travelling start (``[initial] added_noise``), its standard deviation.
+SEEDS, NOISE = 8, 0.01
+#: The noise study: the wave grown to ``start`` λ_lin (stable, below L_lim) is saved,
+#: then grown on to ``final`` from that state plus noise of each amplitude on both
+#: fields (``[initial] state`` with ``added_noise``), ``seeds`` seeds per amplitude
+#: (one run without noise: the integration error alone seeds the split).
+STUDY = {
+    "start": 6.0,
+    "final": 9.0,
+    "tail": 20,
+    "n": 256,
+    "noise_modes": 32,
+    "amplitudes": [1e-5, 1e-4, 1e-3, 1e-2],
+    "seeds": 8,
+}
 
 
-def protocol(quick: bool) -> dict:
-    """Final lengths, rates and run lengths of the full or quick figure."""
+def protocol(quick: bool, *, seeds: int | None = None) -> dict:
+    """Final lengths, rates, seeds and run lengths of the full or quick figure;
+    ``seeds`` replaces the number of seeds per periodic length and per amplitude."""
     if quick:
-        return {
+        proto = {
             "rate": 0.2,
             "tail": 5,
             "periodic": [0.6, 1.0],
+            "seeds": 2,
+            "noise": NOISE,
             "closed": [0.6, 1.0],
             "closed_seeds": [0],
             "rates": [0.4, 0.2],
             "rate_final": 1.2,
             "rate_tail": 2,
+            "study": STUDY | {"start": 0.6, "final": 1.0, "tail": 2, "n": 16,
+                              "noise_modes": 4, "amplitudes": [1e-3], "seeds": 2},
+        }  # fmt: skip
+    else:
+        proto = {
+            "rate": RATE,
+            "tail": TAIL,
+            "periodic": [0.5, 1, 2, 3, 4, 5, 6, 6.25, 6.5, 6.75, 7, 7.5, 8, 9],
+            "seeds": SEEDS,
+            "noise": NOISE,
+            "closed": [0.5, 1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9],
+            "closed_seeds": [0, 1],
+            "rates": [0.016, 0.008, 0.004, 0.002],
+            "rate_final": None,  # per rate: growth_runs.rate_final_length
+            "rate_tail": 20,
+            "study": dict(STUDY),
         }
-    return {
-        "rate": RATE,
-        "tail": TAIL,
-        "periodic": [0.5, 1, 2, 3, 4, 5, 6, 6.25, 6.5, 6.75, 7, 7.5, 8, 9],
-        "closed": [0.5, 1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9],
-        "closed_seeds": [0, 1],
-        "rates": [0.016, 0.008, 0.004, 0.002],
-        "rate_final": None,  # per rate: growth_runs.rate_final_length
-        "rate_tail": 20,
-    }
+    if seeds:
+        proto["seeds"] = seeds
+        proto["study"]["seeds"] = seeds
+    return proto
+
+
+def noisy_start(noise: float) -> tuple[str, ...]:
+    """The travelling mode 1 with ``noise`` on ε and c on top (three noise modes: what
+    the 8-point first grid resolves; under the cut-off only mode 1 is kept)."""
+    return (*TRAVELLING, f"initial.added_noise={noise!r}", "initial.noise_modes=3")
 
 
 def fig4_specs(proto: dict) -> list[dict]:
-    """The Fig 4 runs: periodic (travelling start) and closed (noise) final lengths."""
+    """The Fig 4 runs: periodic (travelling start plus noise, ``seeds`` seeds per
+    final length) and closed (noise) final lengths."""
+    noise = proto["noise"]
     out = [
-        spec("fig4", "periodic", L, proto["rate"], proto["tail"], 0, TRAVELLING)
+        spec("fig4", "periodic", L, proto["rate"], proto["tail"], seed, noisy_start(noise),
+             f"an{noise:g}")
         for L in proto["periodic"]
-    ]
+        for seed in range(proto["seeds"])
+    ]  # fmt: skip
     for s in proto["closed_seeds"]:
         out += [
             spec("fig4", "closed", L, proto["rate"], proto["tail"], i + 100 * s)
@@ -138,29 +197,43 @@ def row(rec: dict) -> dict:
         "final_length_over_lambda_lin": s["final"],
         "growth_rate_lambda_per_period": s["rate"],
         "seed": s["seed"],
-        "initial": "travelling mode 1" if s["boundary"] == "periodic" else "noise 0.01",
+        "initial": (
+            f"travelling mode 1 + noise {added_noise_of(s):g} on eps and c"
+            if s["boundary"] == "periodic"
+            else "noise 0.01"
+        ),
+        "added_noise": added_noise_of(s),
         "tail_periods": s["cost"] - (s["final"] - L0) / s["rate"],
         **{k: rec.get(k) for k in keep},
     }
 
 
 def plot(data: dict, out: Path) -> list[Path]:
-    """The three panels; the files written."""
+    """The four panels; the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), constrained_layout=True)
+    fig, grid = plt.subplots(2, 2, figsize=(13, 9), constrained_layout=True)
+    axes = grid.ravel()
     ax = axes[0]
+    p = data["protocol"]
+    seeds = max(1, p.get("seeds", 1))
     for b, mk, col, lab in (("periodic", "o", "C0", "periodic"), ("closed", "D", "C3", "closed")):
         pts = [r for r in data["runs"] if r["boundary"] == b and r["status"] == "ok"]
+        # seeds side by side (± 0.12 λ_lin), so that equal outcomes stay countable; a
+        # closed run's seed is its length's index + 100 x its seed set
+        rank = [r["seed"] if b == "periodic" else r["seed"] // 100 for r in pts]
+        count = seeds if b == "periodic" else len(p["closed_seeds"])
+        jitter = [0.24 * (k / (count - 1) - 0.5) if count > 1 else 0 for k in rank]
         ax.plot(
-            [r["final_length_over_lambda_lin"] for r in pts],
+            [r["final_length_over_lambda_lin"] + j for r, j in zip(pts, jitter, strict=True)],
             [r["wave_size_over_lambda_lin"] for r in pts],
             mk,
             color=col,
             mfc="none",
+            ms=4,
             label=lab,
         )
     top = max([r["final_length_over_lambda_lin"] for r in data["runs"]] + [1])
@@ -169,9 +242,9 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.axvline(L_LIM_CONTINUATION, color="C0", lw=1, label="L_lim (continuation)")
     ax.set_xlabel("final length L / λ_lin")
     ax.set_ylabel("wave size λ / λ_lin")
-    p = data["protocol"]
     ax.set_title(
-        f"A  grown from {L0} λ_lin at {p['rate']:g} λ_lin/period, {p['tail']:g} periods at L",
+        f"A  grown from {L0} λ_lin at {p['rate']:g} λ_lin/period, {p['tail']:g} periods at L; "
+        f"periodic: {seeds} seeds, noise {p.get('noise', 0):g} on ε and c",
         fontsize=9,
     )
     ax.legend(fontsize=7)
@@ -228,9 +301,11 @@ def plot(data: dict, out: Path) -> list[Path]:
     ax.set_ylabel("deviation from a travelling wave")
     ax.set_title("C  travelling-wave residual per period", fontsize=9)
     ax.legend(fontsize=7)
+
+    plot_noise_study(axes[3], data)
     fig.suptitle(
         "Fig 4: growing tubes (periodic: spectral, closed: finite volumes; n = 8 at "
-        "0.2 λ_lin, doubling), and L_lim against the growth rate",
+        "0.2 λ_lin, doubling), L_lim against the growth rate, and the split against the noise",
         fontsize=10,
     )
     from stability.figure_io import save_png_and_pdf
@@ -246,30 +321,41 @@ def main(argv: list[str] | None = None) -> int:
         quick="short runs, fast growth",
         runs="run cache (runs/fig4[_quick])",
         workers=True,
+        seeds=f"seeds per periodic length and per noise amplitude ({SEEDS}; quick: 2)",
     )
-    parser.add_argument("--only", choices=("fig4", "rate"), help="run one part only")
+    parser.add_argument("--only", choices=("fig4", "rate", "noise"), help="run one part only")
     args = parser.parse_args(argv)
     path = data_path(args.output)
     if args.plot_only:
         data = require_data(path)
     else:
-        proto = protocol(args.quick)
+        proto = protocol(args.quick, seeds=args.seeds)
         runs = args.runs or ROOT / "runs" / ("fig4_quick" if args.quick else "fig4")
-        parts = {"fig4": fig4_specs(proto), "rate": rate_specs(proto)}
+        base = base_spec(proto, runs)
+        parts = {"fig4": fig4_specs(proto), "rate": rate_specs(proto), "noise": [base]}
         specs = [s for k, v in parts.items() if args.only in (None, k) for s in v]
         start = time.perf_counter()
-        recs = {
-            r["spec"]["name"]: r
-            for r in run_all(specs, runs, workers=args.workers, progress=not args.quiet)
-        }
+        progress = not args.quiet
+
+        def records(todo: list[dict]) -> dict:
+            done = run_all(todo, runs, workers=args.workers, progress=progress)
+            return {r["spec"]["name"]: r for r in done}
+
+        recs = records(specs)
+        parts["noise"] = study_specs(proto, base)
+        if args.only in (None, "noise") and recs.get(base["name"], {}).get("status") == "ok":
+            recs |= records(parts["noise"])  # from the base run's saved state: a second round
         from simulate import machine
 
-        get = [recs.get(s["name"]) or {"spec": s, "status": "missing"} for s in parts["fig4"]]
-        rates = [
-            rate_row(recs.get(s["name"]) or {"spec": s, "status": "missing"}) for s in parts["rate"]
-        ]
+        def got(s):
+            return recs.get(s["name"]) or {"spec": s, "status": "missing"}
+
+        rates = [rate_row(got(s)) for s in parts["rate"]]
+        runs_rows = [row(got(s)) for s in parts["fig4"]]
+        study = [study_row(got(s)) for s in parts["noise"]]
         data = {
-            "figure": "Fig 4: wave size of growing tubes; L_lim against the growth rate",
+            "figure": "Fig 4: wave size of growing tubes; L_lim against the growth rate; "
+            "the waves after the split against the noise",
             "protocol": proto
             | {
                 "initial_length_over_lambda_lin": L0,
@@ -283,15 +369,26 @@ def main(argv: list[str] | None = None) -> int:
             "wall_s_this_call": round(time.perf_counter() - start, 1),
             "run_wall_s_sum": round(sum(r.get("wall_s") or 0 for r in recs.values()), 1),
             "machine": machine(),
-            "runs": [row(r) for r in get],
+            "runs": runs_rows,
             "L_lim_vs_rate": rates,
+            "noise_study": study,
+            "statistics": distributions(runs_rows, study),
         }
+        period = next((r["period_s"] for r in recs.values() if r.get("period_s")), None)
+        data["noise_delay_fit"] = delay_vs_noise(study, proto["rate"], period) if period else None
         data["delay_fit"] = delay_fit(rates)
         write_data(path, data)
     paths = plot(data, args.output)
-    for r in data["runs"]:
+    for d in data["statistics"]["periodic_by_length"]:
+        lo, hi = d["one_wave_wilson95"]
         print(
-            f"{r['boundary']:8s} L = {r['final_length_over_lambda_lin']:5.2f}  "
+            f"periodic L = {d['final_length_over_lambda_lin']:5.2f}: {d['one_wave']}/{d['runs']}"
+            f" one wave [{lo:.2f}, {hi:.2f}], waves {d['n_waves']}, after split "
+            f"{d['n_waves_after_split']}"
+        )
+    for r in (r for r in data["runs"] if r["boundary"] == "closed"):
+        print(
+            f"closed   L = {r['final_length_over_lambda_lin']:5.2f}  "
             f"λ/λ_lin = {r.get('wave_size_over_lambda_lin') or float('nan'):.3f}  "
             f"n = {r.get('n_waves')}  {r['status']}"
         )
@@ -300,6 +397,12 @@ def main(argv: list[str] | None = None) -> int:
             f"rate {r['growth_rate_lambda_per_period']:g}: split at {r['L_split_over_lambda_lin']}"
             f" into {r['n_waves_after']}"
         )
+    for d in data["statistics"]["study_by_amplitude"]:
+        print(
+            f"noise {d['added_noise']:g}: {d['split']}/{d['runs']} split, median at "
+            f"{d['L_split_median']}, waves after {d['n_waves_after_split']}"
+        )
+    print(f"split delay against the noise: {data.get('noise_delay_fit')}")
     print(f"wrote {', '.join(map(str, paths))} and {path}")
     return 0
 
