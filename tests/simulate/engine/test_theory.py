@@ -188,12 +188,14 @@ def test_volume_is_conserved_to_round_off_in_periodic_tubes(method):
 CLOSED_FINDING = (
     "with the Methods' closed ends (radius and concentration held, flux free) seeds 0-2 "
     "give wave sizes 0.90, 1.51, 1.51 lambda_lin after 60 periods (median 1.51), not within "
-    "25 %; with sealed ends (no flux) 0.69, 1.01, 1.10 (median 1.01).  Fig 2 at 20 seeds and "
-    "200 periods (figures/fig2_wave_size.json) settles it as a difference of share, not a "
-    "missing bound: at L >= 1.5 lambda_lin closed ends are within 25 % of lambda_lin in 71 % "
-    "[64, 78] of 160 runs, sealed in 99 % [97, 100] (Fisher p = 2e-14), closed waves are "
-    "longer (median 1.14 against 0.98, at most 1.69), and at L = 3.05 seeds 0-2 reach 0.88, "
-    "1.02, 1.02 by 200 periods: the closed ends approach lambda_lin more slowly and less often"
+    "25 %; with sealed ends (no flux) 0.69, 1.01, 1.10 (median 1.01).  These three seeds "
+    "are not representative at 60 periods: over 20 seeds x 8 lengths >= 1.5 lambda_lin "
+    "(figures/fig2_wave_size.py --periods 60) 61 % of closed and 69 % of sealed runs are "
+    "within 25 % of lambda_lin (Fisher p = 0.13), and both reach 2.4 lambda_lin.  The "
+    "difference is settled at 200 periods (figures/fig2_wave_size.json): sealed 99 % "
+    "[97, 100], closed 71 % [64, 78] (Fisher p = 2e-14), closed waves longer (median 1.14 "
+    "against 0.98, at most 1.69): sealed ends converge to the paper's bound, closed ends "
+    "more slowly and less often (seeds 0-2 at L = 3.05 reach 0.88, 1.02, 1.02 by then)"
 )
 
 
@@ -203,8 +205,8 @@ CLOSED_FINDING = (
 )
 def test_bounded_tube_wave_size_near_lambda_lin(boundary):
     # L = 3 lambda_lin, 60 periods, saturated pattern: median over three seeds.  The
-    # closed case fails at 60 periods (strict xfail: it must go on failing); the
-    # 200-period statistics behind it are in CLOSED_FINDING.
+    # closed case fails for these seeds (strict xfail: it must go on failing); what
+    # 20 seeds at 60 and at 200 periods say about it is in CLOSED_FINDING.
     sizes = []
     for seed in range(3):
         sc = load_scene("fig2_closed", [f"initial.seed={seed}", f'tube.boundary="{boundary}"'])
