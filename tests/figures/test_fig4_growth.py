@@ -95,9 +95,10 @@ def test_the_distributions_count_waves_per_length_and_amplitude():
     ] + [{"boundary": "closed", "status": "ok", "final_length_over_lambda_lin": 7.0,
           "n_waves": 7, "split": None}]  # fmt: skip
     study = [
-        {"status": "ok", "added_noise": a, "L_split_over_lambda_lin": L, "n_waves_after": n,
-         "n_waves": n}
-        for a, L, n in ((0.0, 7.9, 9), (1e-3, 6.6, 6), (1e-3, 6.7, 7), (1e-3, 6.8, 6))
+        {"status": "ok", "seed": seed, "added_noise": a, "L_split_over_lambda_lin": L,
+         "n_waves_after": n, "n_waves": n}
+        for seed, a, L, n in ((0, 0.0, 7.9, 9), (0, 1e-3, 6.6, 6), (1, 1e-3, 6.7, 7),
+                              (2, 1e-3, 6.8, 6), (0, 1e-2, 6.5, 6), (1, 1e-2, 6.4, 4))
     ]  # fmt: skip
     d = fig4.distributions(runs, study)
     (row,) = d["periodic_by_length"]  # the closed run is not counted
@@ -107,11 +108,33 @@ def test_the_distributions_count_waves_per_length_and_amplitude():
     lo, hi = row["one_wave_wilson95"]
     assert lo < 0.25 < hi
     assert d["fig4_n_waves_after_split"] == {"5": 1, "9": 2}
-    none, some = d["study_by_amplitude"]
+    none, some, more = d["study_by_amplitude"]
     assert none["added_noise"] == 0.0 and none["n_waves_after_split"] == {"9": 1}
     assert some["n_waves_after_split"] == {"6": 2, "7": 1}
     assert some["L_split_median"] == pytest.approx(6.7)
     assert (some["L_split_min"], some["L_split_max"]) == (6.6, 6.8)
+    # per seed, the noisy runs only; seed 0 keeps its count, seed 1 changes it at 1e-2
+    assert d["study_by_seed"] == {"0": {"0.001": 6, "0.01": 6}, "1": {"0.001": 7, "0.01": 4},
+                                  "2": {"0.001": 6}}  # fmt: skip
+    # up to LINEAR_NOISE (1e-3) every seed has one count
+    assert d["seeds_with_one_count_up_to_linear_noise"] == 3
+    assert more["n_waves_after_split"] == {"4": 1, "6": 1}
+
+
+def test_delay_vs_noise_recovers_the_slow_passage_law():
+    """Splits placed exactly on ΔL² = (2v/σ') ln(A/δ) give σ' back; the 1e-2 runs
+    (beyond LINEAR_NOISE) are left out of the fit."""
+    noise = load("fig4_noise")
+    v, T, sigma, A = 0.02, 98.84, 1.7e-3, 0.05
+    study = [
+        {"status": "ok", "added_noise": d, "L_split_over_lambda_lin":
+         growth_runs.L_LIM_CONTINUATION + np.sqrt(2 * v / T / sigma * np.log(A / d))}
+        for d in (1e-5, 1e-4, 1e-3, 1e-3)
+    ] + [{"status": "ok", "added_noise": 1e-2, "L_split_over_lambda_lin": 6.3}]  # fmt: skip
+    fit = noise.delay_vs_noise(study, v, T)
+    assert fit["runs"] == 4
+    assert fit["sigma_prime_per_s_per_lambda"] == pytest.approx(sigma, rel=1e-9)
+    assert fit["slope_se"] < 1e-9
 
 
 def test_groups_batch_seeds_and_split_large_groups():
