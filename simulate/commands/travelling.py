@@ -131,6 +131,33 @@ def _vary(text: str) -> tuple[str, float, float]:
     return name, a, b
 
 
+def _points_per_lambda(args) -> int:
+    """``--points-per-lambda`` (64, 32 with ``--quick``); ``--start-periods`` checked too."""
+    ppl = args.points_per_lambda or (32 if args.quick else 64)
+    if ppl < 16:
+        raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
+    if not args.start_periods > 0:
+        raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
+    return ppl
+
+
+def _periodic_scene(name, overrides):
+    """The scene, refused in one line unless it is a periodic tube with a lambda_lin."""
+    from simulate.scenes.reading import load_scene
+
+    scene = load_scene(name, overrides)
+    if scene.tube.boundary != "periodic":
+        raise _BadInput(
+            f'{scene.name}: travelling waves need [tube] boundary = "periodic", '
+            f"got {scene.tube.boundary!r}"
+        )
+    if scene.lambda_lin_m is None:
+        raise _BadInput(
+            f"{scene.name}: the uniform state has no oscillatory instability (no lambda_lin)"
+        )
+    return scene
+
+
 def main(args) -> int:
     """Run ``simulate travelling-wave``; 0 on success, 2 for bad input, 1 on failure."""
     if args.vary is not None:
@@ -148,7 +175,7 @@ def _main_lengths(args) -> int:
     import sys
     import time
 
-    from simulate.scenes.reading import SceneError, load_scene
+    from simulate.scenes.reading import SceneError
     from simulate.travelling.branch_report import report
     from simulate.travelling.continuation import Options, continue_branch, grid_size
     from simulate.travelling.multiwave import stability_band
@@ -158,23 +185,10 @@ def _main_lengths(args) -> int:
     try:
         a, b = _lengths(args.lengths)
         waves = _waves(args.waves)
-        ppl = args.points_per_lambda or (32 if args.quick else 64)
-        if ppl < 16:
-            raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
+        ppl = _points_per_lambda(args)
         if not 0 < args.bisect_tol < 1:
             raise _BadInput(f"--bisect-tol must be in (0, 1), got {args.bisect_tol}")
-        if not args.start_periods > 0:
-            raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
-        scene = load_scene(args.scene, args.overrides)
-        if scene.tube.boundary != "periodic":
-            raise _BadInput(
-                f'{scene.name}: travelling waves need [tube] boundary = "periodic", '
-                f"got {scene.tube.boundary!r}"
-            )
-        if scene.lambda_lin_m is None:
-            raise _BadInput(
-                f"{scene.name}: the uniform state has no oscillatory instability (no lambda_lin)"
-            )
+        scene = _periodic_scene(args.scene, args.overrides)
     except (SceneError, _BadInput) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -246,23 +260,10 @@ def _main_vary(args) -> int:
                 "--vary continues at one length: give --length, not --lengths or --waves"
             )
         name, a, b = _vary(args.vary)
-        ppl = args.points_per_lambda or (32 if args.quick else 64)
-        if ppl < 16:
-            raise _BadInput(f"--points-per-lambda must be at least 16, got {ppl}")
-        if not args.start_periods > 0:
-            raise _BadInput(f"--start-periods must be positive, got {args.start_periods}")
+        ppl = _points_per_lambda(args)
         if args.length is not None and not (0 < args.length and math.isfinite(args.length)):
             raise _BadInput(f"--length must be positive, got {args.length}")
-        given = load_scene(args.scene, args.overrides)
-        if given.tube.boundary != "periodic":
-            raise _BadInput(
-                f'{given.name}: travelling waves need [tube] boundary = "periodic", '
-                f"got {given.tube.boundary!r}"
-            )
-        if given.lambda_lin_m is None:
-            raise _BadInput(
-                f"{given.name}: the uniform state has no oscillatory instability (no lambda_lin)"
-            )
+        given = _periodic_scene(args.scene, args.overrides)
         lam = given.lambda_lin_m
         L = given.tube.length_m if args.length is None else args.length * lam
         placed = load_scene(args.scene, [*args.overrides, f"tube.length_m={L!r}"])

@@ -5,8 +5,6 @@ point's seeds, and a progress bar over the whole grid."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,6 +12,7 @@ import pytest
 from simulate.runs.jobs import _chunks
 from simulate.runs.sweep import run_sweep, sweep_batch
 from simulate.scenes.reading import load_scene
+from tests.simulate.runs.test_ensemble import index, simulate
 
 # A cheap noisy scene: finite volumes (bitwise the same whatever batch a run is
 # in, so a run on the cluster must equal the local one exactly), 32 points, two
@@ -21,19 +20,6 @@ from simulate.scenes.reading import load_scene
 CHEAP = ['numerics.method="fd"', "numerics.n=32", "initial.noise_modes=8", "run.periods=2"]
 VARY = {"tube.length": [1.5, 2.0, 2.5], "parameters.eps_c": [0.28, 0.3, 0.32]}
 SEEDS = [0, 1]
-
-
-def simulate(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "simulate.commands.main", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-    )
-
-
-def index(out):
-    return json.loads((out / "index.json").read_text())
 
 
 def stamps(out):
