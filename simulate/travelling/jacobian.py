@@ -293,12 +293,24 @@ def periodic_space(grid, L: float) -> Space:
     return padded_space(np.concatenate([Phi, nyquist], axis=1), kperm, kscale, keep)
 
 
+def _mm(a, b):
+    """``a @ b``, a complex product as real ones: XLA's complex matrix product
+    on the CPU is ~14x its real one (measured, 310 x 310 by 310 x 417), not 4x."""
+    if not jnp.iscomplexobj(a) and not jnp.iscomplexobj(b):
+        return a @ b
+    if not jnp.iscomplexobj(b):
+        return jax.lax.complex(a.real @ b, a.imag @ b)
+    if not jnp.iscomplexobj(a):
+        return jax.lax.complex(a @ b.real, a @ b.imag)
+    return jax.lax.complex(a.real @ b.real - a.imag @ b.imag, a.real @ b.imag + a.imag @ b.real)
+
+
 def _apply(kind: str, space: Space, f):
     """Of grid functions ``f`` ``(..., N)``: ``d/dz`` (unit length, on the grid)
     or the kept coefficients (``keep * Phi^H f``)."""
-    a = f @ jnp.conj(space.Phi)
+    a = _mm(f, jnp.conj(space.Phi))
     if kind == "derivative":
-        return (space.kscale * a[..., space.kperm]) @ space.Phi.T
+        return _mm(space.kscale * a[..., space.kperm], space.Phi.T)
     return space.keep * a
 
 
@@ -334,7 +346,7 @@ def _stress_operator(space: Space, c, m):
     Phi = space.Phi
     G = Phi[:, space.kperm] * space.kscale[space.kperm]  # Phi K (kperm is an involution)
     c, m = jnp.real(c)[:, None], jnp.real(m)[:, None]
-    return jax.scipy.linalg.cho_factor(jnp.conj(Phi).T @ (c * Phi) + jnp.conj(G).T @ (m * G)), G
+    return jax.scipy.linalg.cho_factor(_mm(jnp.conj(Phi).T, c * Phi) + _mm(jnp.conj(G).T, m * G)), G
 
 
 @jax.custom_jvp
@@ -346,7 +358,7 @@ def _stress_slope(state: Space, tangent: Space | None, c, m, b):
     -\delta c\,\sigma+\partial_z(\delta m\,\partial_z\sigma)\big)`: one more
     solve, never the derivative of the factor."""
     factor, G = _stress_operator(state, c, m)
-    return G @ jax.scipy.linalg.cho_solve(factor, b @ jnp.conj(state.Phi))
+    return _mm(G, jax.scipy.linalg.cho_solve(factor, _mm(b, jnp.conj(state.Phi))))
 
 
 @_stress_slope.defjvp
@@ -354,14 +366,14 @@ def _stress_slope_jvp(primals, tangents):
     state, tangent, c, m, b = primals
     _, _, dc, dm, db = tangents
     factor, G = _stress_operator(state, c, m)
-    s_hat = jax.scipy.linalg.cho_solve(factor, b @ jnp.conj(state.Phi))
-    sigma, s_z = state.Phi @ s_hat, G @ s_hat
+    s_hat = jax.scipy.linalg.cho_solve(factor, _mm(b, jnp.conj(state.Phi)))
+    sigma, s_z = _mm(state.Phi, s_hat), _mm(G, s_hat)
     if tangent is not None:  # a Bloch tangent: the operator of its wavenumbers
         factor, G = _stress_operator(tangent, c, m)
     Phi = state.Phi if tangent is None else tangent.Phi
     # on the coefficients Phi^H d/dz = -G^H (d/dz is anti-Hermitian)
-    rhs = (db - dc * sigma) @ jnp.conj(Phi) - (dm * s_z) @ jnp.conj(G)
-    return s_z, jax.scipy.linalg.cho_solve(factor, rhs) @ G.T
+    rhs = _mm(db - dc * sigma, jnp.conj(Phi)) - _mm(dm * s_z, jnp.conj(G))
+    return s_z, _mm(jax.scipy.linalg.cho_solve(factor, rhs), G.T)
 
 
 def _tendency(T: Terms, Y, L, state: Space, tangent: Space | None = None):
