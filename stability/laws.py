@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import math
+import operator
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -96,7 +97,15 @@ def _parameter_symbols() -> dict[str, sp.Symbol]:
     return SYMBOLS
 
 
-_BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
+_BINARY = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
+#: The largest constant exponent: exact rationals make ``9**9**9`` a huge integer.
+MAX_EXPONENT = 64
 
 
 def parse_law(text: str, names: Mapping[str, sp.Expr]) -> sp.Expr:
@@ -136,17 +145,11 @@ def parse_law(text: str, names: Mapping[str, sp.Expr]) -> sp.Expr:
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             value = walk(node.operand)
             return -value if isinstance(node.op, ast.USub) else value
-        if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
             left, right = walk(node.left), walk(node.right)
-            if isinstance(node.op, ast.Add):
-                return left + right
-            if isinstance(node.op, ast.Sub):
-                return left - right
-            if isinstance(node.op, ast.Mult):
-                return left * right
-            if isinstance(node.op, ast.Div):
-                return left / right
-            return left**right
+            if isinstance(node.op, ast.Pow) and right.is_number and abs(right) > MAX_EXPONENT:
+                raise LawError(f"exponent {right} is larger than {MAX_EXPONENT} in magnitude")
+            return _BINARY[type(node.op)](left, right)
         if isinstance(node, ast.Call):
             fn = node.func.id if isinstance(node.func, ast.Name) else None
             if fn not in FUNCTIONS:
