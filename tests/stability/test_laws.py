@@ -121,6 +121,7 @@ REFUSED_TEXT = [
     ("c if c else 1", "is not allowed"),
     ("'c'", "is not allowed"),
     ("1e999 * c", "is not finite"),
+    ("c * 9**9**9**9", "is larger than 64 in magnitude"),
 ]
 
 
