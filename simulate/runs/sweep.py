@@ -53,7 +53,8 @@ __all__ = ["configure", "main", "parse_vary", "run_sweep", "sweep_batch"]
 
 
 def parse_vary(item: str) -> tuple[str, list]:
-    """``"tube.length=0.5:4:15"`` or ``"tube.length=1,2,5"`` as ``(key, values)``.
+    """``"tube.length=0.5:4:15"`` or ``"tube.length=1,2,5"`` as ``(key, values)``; a model
+    variant's ``model.constants.NAME`` and ``model.laws.NAME`` too.
 
     Raises
     ------
@@ -62,6 +63,8 @@ def parse_vary(item: str) -> tuple[str, list]:
     """
     key, sep, spec = (part.strip() for part in item.partition("="))
     section, dot, name = key.partition(".")
+    if section == "model" and name.partition(".")[0] in ("laws", "constants"):
+        name = name.partition(".")[2]  # model.laws.NAME, model.constants.NAME
     if not (sep and dot and section and name and spec) or "." in name:
         raise EnsembleError(
             f"--vary {item!r}: expected SECTION.KEY=START:STOP:COUNT or SECTION.KEY=V1,V2,..."

@@ -226,6 +226,7 @@ def test_sweep_over_tube_length_with_seeds(tmp_path):
         ("tube.length=0.5:0.5:1", [0.5]),
         ("tube.length=1,2,5", [1, 2, 5]),
         ("tube.boundary=closed, sealed", ["closed", "sealed"]),
+        ("model.constants.n=1:3:3", [1, 2, 3]),
     ],
 )
 def test_vary_values(item, values):
@@ -245,6 +246,7 @@ def test_vary_values(item, values):
         "tube.length=a:2:3",
         "tube.length=1,,2",
         "initial.seed=1,2",
+        "model.constants=1,2",
     ],
 )
 def test_bad_vary_is_one_line(item):
@@ -344,3 +346,24 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
     with pytest.raises(EnsembleError, match="dask.distributed, which is not installed"):
         run_ensemble("mode", [0], tmp_path, scheduler="tcp://127.0.0.1:8786", progress=False)
+
+
+def test_sweep_over_a_model_variants_constant(tmp_path):
+    # The Hill exponent n of the hill scene: each point is its own model (and
+    # program); the recorded scenes carry the value swept.
+    entries = run_sweep(
+        "hill",
+        {"model.constants.n": [1.0, 3.0]},
+        tmp_path / "hill",
+        overrides=[*SHORT, "numerics.n=32", "initial.noise_modes=8"],
+        workers=0,
+        progress=False,
+    )
+    assert [e["status"] for e in entries] == ["ok", "ok"]
+    assert [e["values"] for e in entries] == [
+        {"model.constants.n": 1.0},
+        {"model.constants.n": 3.0},
+    ]
+    for e in entries:  # each run's file records the model it ran
+        meta = json.loads(str(np.load(tmp_path / "hill" / e["file"])["meta"]))
+        assert meta["scene"]["model"]["constants"]["n"] == e["values"]["model.constants.n"]
