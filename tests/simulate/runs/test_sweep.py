@@ -90,7 +90,14 @@ def test_a_3x3x2_sweep_on_a_local_dask_cluster_equals_the_local_one(tmp_path):
         mine, theirs = (
             {k: v for k, v in e["summary"].items() if k != "work"} for e in (entry, other)
         )
-        assert mine == pytest.approx(theirs, rel=1e-12)  # the flows: the round-off above
+        # the flows to the round-off above; the rest (pattern, status, ...) exactly
+        numbers = {k for k, v in theirs.items() if type(v) in (int, float)}
+        assert {k: mine[k] for k in numbers} == pytest.approx(
+            {k: theirs[k] for k in numbers}, rel=1e-12
+        )
+        assert {k: v for k, v in mine.items() if k not in numbers} == {
+            k: v for k, v in theirs.items() if k not in numbers
+        }
     # the nine points are nine different runs, the two seeds of a point too
     eps = [np.load(here / e["file"])["eps"][-1] for e in local]
     assert not np.allclose(eps[0], eps[1]) and not np.allclose(eps[0], eps[2])
