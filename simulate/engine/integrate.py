@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import diffrax
 import numpy as np
 
+from simulate.engine import exported
 from simulate.engine.controller import FieldController, fresh_state
 from simulate.engine.jaxconfig import jax, jnp
 
@@ -196,10 +197,7 @@ def _compiled(fn, *args, **static):
     The compilation is timed separately by lowering first: ``lower().compile()``
     hits the same caches (this process's, then the disk's) as a plain call.
     """
-    start = _time.perf_counter()
-    compiled = fn.lower(*args, **static).compile()
-    spent = _time.perf_counter() - start
-    return compiled, spent
+    return exported.compiled(fn, args, static, name=fn.__name__)
 
 
 def integrate(

@@ -1,0 +1,91 @@
+"""The store of exported programs: reused only under the same key, never wrong.
+
+A new process is simulated by forgetting this process's programs
+(``exported._PROGRAMS``): the program then comes from the file, as it would in a
+second ``simulate run``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simulate.engine import exported
+from simulate.engine.jaxconfig import jnp
+
+
+def _affine(x, a, *, power):
+    """A stand-in for the engine's chunk: static ``power``, traced ``x`` and ``a``."""
+    return {"y": a * x**power, "sum": jnp.sum(x)}
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    monkeypatch.setenv("ACTIVE_TUBE_CACHE", str(tmp_path))
+    monkeypatch.delenv("ACTIVE_TUBE_XLA_CACHE", raising=False)
+    monkeypatch.setattr(exported, "_PROGRAMS", {})
+    return tmp_path / "exported"
+
+
+def _files(store):
+    return sorted(store.glob("*.jaxexport")) if store.exists() else []
+
+
+def test_a_second_process_loads_the_program_and_gets_the_same_result(store):
+    x, a = np.linspace(0.0, 1.0, 5), np.float64(2.0)
+    call, _ = exported.compiled(_affine, (x, a), {"power": 3}, name="affine")
+    first = call(x, a)
+    (path,) = _files(store)
+    exported._PROGRAMS.clear()  # a new process
+    mtime = path.stat().st_mtime_ns
+    call2, _ = exported.compiled(_affine, (x, a), {"power": 3}, name="affine")
+    assert path.stat().st_mtime_ns == mtime  # read, not written again
+    x2 = x + 1.0  # new values, same program
+    np.testing.assert_array_equal(np.asarray(call2(x2, a)["y"]), a * x2**3)
+    np.testing.assert_array_equal(np.asarray(first["y"]), a * x**3)
+    assert float(first["sum"]) == pytest.approx(2.5)
+
+
+def test_a_new_static_value_or_shape_is_a_new_program(store):
+    x, a = np.linspace(0.0, 1.0, 5), np.float64(2.0)
+    exported.compiled(_affine, (x, a), {"power": 3}, name="affine")
+    call, _ = exported.compiled(_affine, (x, a), {"power": 2}, name="affine")
+    np.testing.assert_array_equal(np.asarray(call(x, a)["y"]), a * x**2)
+    exported.compiled(_affine, (np.zeros(7), a), {"power": 2}, name="affine")
+    assert len(_files(store)) == 3
+
+
+def test_functions_that_cannot_be_named_safely_are_not_stored(store):
+    x, a = np.ones(3), np.float64(1.5)
+    for power in (2, 3):  # two lambdas with one qualified name
+
+        def local(x, a, *, power=power):
+            return a * x**power
+
+        call, _ = exported.compiled(local, (x, a), {}, name="local")
+        np.testing.assert_array_equal(np.asarray(call(x, a)), 1.5 * x**power)
+    assert _files(store) == []
+
+
+def test_a_damaged_file_falls_back_to_tracing(store):
+    x, a = np.arange(4.0), np.float64(3.0)
+    exported.compiled(_affine, (x, a), {"power": 1}, name="affine")
+    (path,) = _files(store)
+    path.write_bytes(b"not a program")
+    exported._PROGRAMS.clear()
+    call, _ = exported.compiled(_affine, (x, a), {"power": 1}, name="affine")
+    np.testing.assert_array_equal(np.asarray(call(x, a)["y"]), 3.0 * x)
+
+
+def test_off_switch_stores_nothing(store, monkeypatch):
+    monkeypatch.setenv("ACTIVE_TUBE_XLA_CACHE", "off")
+    call, _ = exported.compiled(_affine, (np.ones(2), np.float64(1.0)), {"power": 2}, name="a")
+    assert exported.store_dir() is None and _files(store) == []
+    np.testing.assert_array_equal(np.asarray(call(np.ones(2), np.float64(1.0))["y"]), 1.0)
+
+
+def test_the_key_follows_the_code(monkeypatch):
+    leaves, treedef = exported._leaves((np.ones(2), np.float64(1.0)))
+    key = exported._key("affine", leaves, treedef, {"power": 2})
+    monkeypatch.setattr(exported, "_code_fingerprint", lambda: "edited")
+    assert exported._key("affine", leaves, treedef, {"power": 2}) != key
