@@ -6,6 +6,15 @@ member has its own step size, error control, and result: a member that fails
 (a radius through zero, a step size that collapses, too many steps) stops
 and the others go on.
 
+The members share ``args`` and ``t_save``, or each has its own: with
+``batched_args=True`` every array leaf of ``args`` has a leading axis ``M``
+(a sweep's parameter values, lengths, cut-off wavenumbers), and a ``t_save``
+of shape ``(M, n_save)`` gives each member its own save times (the same count:
+the chunks have one shape), so its start, end, step floor and the
+controller's end are its own.  Both are static in the compiled chunk (``vmap``
+maps the axis or broadcasts the shared value): the shared case is the program
+it always was, and a batch of members is one more program, whatever its values.
+
 The run is cut into *chunks* of a fixed number of save times (``chunk`` frames):
 one compiled call integrates all members over one chunk, starting from where
 the last one stopped (the state, the PI controller's memory and the step it
@@ -70,7 +79,8 @@ METHODS: dict[str, Method] = {
 class Integration:
     """Saved states and what happened to each member.
 
-    ``y`` has shape ``(M, n_save, ...)``; frames a member did not reach are NaN.
+    ``t`` is the save times as given (``(n_save,)`` or ``(M, n_save)``); ``y``
+    has shape ``(M, n_save, ...)``; frames a member did not reach are NaN.
     ``status[i]`` is ``"ok"`` or ``"failed"`` and ``message[i]`` says why;
     ``stop[i]`` is the state where a failed member stopped and ``t_stop[i]`` its time.
     ``steps``, ``rejected`` and the chosen step sizes are per member; ``nfev``
@@ -118,7 +128,7 @@ def _controller(method: Method, rtol, atol, t_end, dtmin):
     return FieldController(rtol, atol, q=method.q, t_end=t_end, dtmin=dtmin)
 
 
-@jax.jit(static_argnames=("f", "observe", "method", "fixed", "floor", "max_steps"))
+@jax.jit(static_argnames=("f", "observe", "method", "fixed", "floor", "max_steps", "batched_args"))
 def _chunk(
     X0,
     t0,
@@ -137,21 +147,24 @@ def _chunk(
     fixed,
     floor,
     max_steps,
+    batched_args,
 ):
     """One chunk for every member: saves at ``ts``, the end state and the counts.
 
     A member with ``dt0 <= 0`` starts here: its first step from Hairer's
     estimate (two right-hand sides), its controller state fresh.  So a run
-    compiles this one program, whatever its length.
+    compiles this one program, whatever its length.  ``t0``, ``t1``, ``dtmin``
+    (scalars) and ``ts`` (``(chunk,)``) are shared, or per member with a
+    leading axis ``M`` (``ts`` then ``(M, chunk)``); ``args`` is per member
+    with ``batched_args``.
     """
     m = METHODS[method]
 
     def save(t, y, args):
         return y if observe is None else (y, observe(t, y, args))
 
-    saveat = diffrax.SaveAt(ts=ts, t1=True, fn=save, controller_state=not fixed)
-
-    def one(x0, h0, st):
+    def one(x0, h0, st, t0, t1, ts, dtmin, args):
+        saveat = diffrax.SaveAt(ts=ts, t1=True, fn=save, controller_state=not fixed)
         if fixed:
             ctrl, st = diffrax.ConstantStepSize(), None
         else:
@@ -187,7 +200,9 @@ def _chunk(
             )
         return (ys[:-1], obs), ys[-1], sol.ts[-1], sol.result._value, stats, new_state
 
-    return jax.vmap(one)(X0, dt0, state)
+    times = 0 if jnp.ndim(ts) == 2 else None  # per member, or shared
+    axes = (0, 0, 0, times, times, times, times, 0 if batched_args else None)
+    return jax.vmap(one, in_axes=axes)(X0, dt0, state, t0, t1, ts, dtmin, args)
 
 
 def _compiled(fn, *args, **static):
@@ -208,6 +223,7 @@ def integrate(
     t_save,
     args=None,
     *,
+    batched_args: bool = False,
     method: str = "dopri5",
     rtol: float = 1e-6,
     atol: float = 1e-14,
@@ -227,15 +243,23 @@ def integrate(
         The vector field of one member, a pure JAX function; its identity is
         part of the compiled program (pass the same function to reuse it).
     X0
-        Initial states ``(M, ...)`` at ``t_save[0]``.
+        Initial states ``(M, ...)`` at ``t_save[0]`` (each member's own first time).
     t_save
-        Increasing save times; the last is the final time.
+        Increasing save times, the last the final time: ``(n_save,)`` shared by
+        the members, or ``(M, n_save)``, a row per member (the same count, any
+        times: a member's start, end and ``dt_min`` floor are then its own).
     args
-        A pytree shared by the members (traced: new values reuse the program).
+        A pytree of traced values (new values reuse the program): shared by the
+        members, or with ``batched_args`` one value per member, every array leaf
+        with a leading axis ``M``.
+    batched_args
+        Whether ``args`` is per member (``vmap`` maps its leading axis);
+        static: it selects the compiled program.
     dt
         Fixed step size (no error control) if given.
     dt_min
-        A step below ``dt_min * max(1, t_end)`` fails the member.
+        A step below ``dt_min * max(1, t_end)`` fails the member (its own
+        ``t_end``).
     radius_floor
         If given, a member whose ``1 + X[0]`` falls to ``radius_floor**2`` or
         below somewhere stops with the message the caller writes
@@ -249,12 +273,24 @@ def integrate(
     chunk
         Save times per compiled call; default :func:`chunk_size`.
     progress
-        Called with the time reached after every chunk.
+        Called with the time reached after every chunk (the first member's,
+        with save times per member: all members are at the same frame).
+
+    Raises
+    ------
+    ValueError
+        If ``t_save`` or a leaf of a batched ``args`` has not ``M`` rows.
     """
     X0 = np.asarray(X0, dtype=float)
     t_save = np.asarray(t_save, dtype=float)
-    M, n_save = X0.shape[0], len(t_save)
-    t_first, t_end = float(t_save[0]), float(t_save[-1])
+    M = X0.shape[0]
+    validate_members(M, t_save, args, batched_args)
+    n_save = t_save.shape[-1]
+    if t_save.ndim == 2:  # each member's start and end, (M,)
+        t_first, t_end = t_save[:, 0].copy(), t_save[:, -1].copy()
+    else:
+        t_first, t_end = float(t_save[0]), float(t_save[-1])
+    t_rows = np.broadcast_to(t_save, (M, n_save))  # the host's view: a row per member
     out = np.full((M, n_save) + X0.shape[1:], np.nan)
     out[:, 0] = X0
     status, message = ["ok"] * M, [""] * M
@@ -262,7 +298,7 @@ def integrate(
     steps = np.zeros(M, dtype=int)
     rejected = np.zeros(M, dtype=int)
     starts = 0
-    t_stop = np.full(M, t_end)
+    t_stop = np.broadcast_to(t_end, (M,)).astype(float)
     stop = X0.copy()
     fixed = dt is not None
     if chunk is None:
@@ -285,7 +321,7 @@ def integrate(
     if n_save < 2 or M == 0:
         return res
     rtol_j, atol_j = jnp.asarray(rtol), jnp.asarray(atol)
-    dtmin = jnp.asarray(dt_min * max(1.0, abs(t_end)))
+    dtmin = jnp.asarray(dt_min * np.maximum(1.0, np.abs(t_end)))
     wall = compile_s = 0.0
     live = np.ones(M, dtype=bool)
     X = X0
@@ -301,12 +337,14 @@ def integrate(
     try:
         while i0 < n_save - 1:
             i1 = min(i0 + chunk, n_save - 1)
-            ts = t_save[i0 + 1 : i1 + 1]
-            t0, t1 = t_save[i0], t_save[i1]
-            if fixed and t1 < t_end:  # chunks end on the step grid t_first + j dt
-                t1 = min(t_first + np.ceil((t1 - t_first) / dt - 1e-9) * dt, t_end)
-            pad = chunk - len(ts)  # the last chunk: repeat its end (same shapes)
-            ts_c = np.concatenate([ts, np.full(pad, ts[-1])]) if pad else ts
+            ts = t_save[..., i0 + 1 : i1 + 1]
+            t0, t1 = t_save[..., i0], t_save[..., i1]
+            if fixed:  # chunks end on the step grid t_first + j dt
+                on_grid = t_first + np.ceil((t1 - t_first) / dt - 1e-9) * dt
+                t1 = np.where(t1 < t_end, np.minimum(on_grid, t_end), t1)
+            k = ts.shape[-1]
+            pad = chunk - k  # the last chunk: repeat its end (same shapes)
+            ts_c = np.concatenate([ts, np.repeat(ts[..., -1:], pad, axis=-1)], -1) if pad else ts
             call_args = (
                 X,
                 jnp.asarray(t0),
@@ -326,6 +364,7 @@ def integrate(
                 fixed=fixed,
                 floor=radius_floor,
                 max_steps=max_steps,
+                batched_args=batched_args,
             )
             if chunk_fn is None:
                 chunk_fn, spent = _compiled(_chunk, *call_args, **static)
@@ -341,7 +380,6 @@ def integrate(
             acc, rej = np.asarray(acc), np.asarray(rej)
             wall += _time.perf_counter() - t_clock
             starts += 1 if fixed else 3  # the solver's first stage; Hairer's two
-            k = len(ts)
             ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
             for i in np.flatnonzero(live):
                 steps[i] += acc[i]
@@ -363,7 +401,7 @@ def integrate(
                     message[i] = _failure(int(result[i]), fixed)
                     last = i0 + n_ok  # the last frame saved
                     reached = np.isfinite(t_last[i]) and np.isfinite(y_end[i]).all()
-                    t_stop[i] = float(t_last[i]) if reached else float(t_save[last])
+                    t_stop[i] = float(t_last[i]) if reached else float(t_rows[i, last])
                     stop[i] = y_end[i] if reached else out[i, last]
             if fixed:
                 h = np.full(M, float(dt))
@@ -375,7 +413,7 @@ def integrate(
                 h = np.where(live, h, t_end - t_first)
             i0 = i1
             if progress is not None:
-                progress(float(t_save[i1]))
+                progress(float(t_rows[0, i1]))
             if not live.any():
                 break
     except KeyboardInterrupt:
@@ -394,6 +432,28 @@ def integrate(
     stages = METHODS[method].stages
     res.nfev = stages * (steps + rejected) + starts
     return res
+
+
+def validate_members(M: int, t_save: np.ndarray, args, batched_args: bool) -> None:
+    """Check that per-member ``t_save`` and ``args`` have one row per member.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument and the shapes.
+    """
+    if t_save.ndim not in (1, 2) or (t_save.ndim == 2 and t_save.shape[0] != M):
+        raise ValueError(
+            f"t_save: expected (n_save,) or ({M}, n_save) for {M} members, got {t_save.shape}"
+        )
+    if batched_args:
+        for path, leaf in jax.tree_util.tree_leaves_with_path(args):
+            shape = jnp.shape(leaf)
+            if not shape or shape[0] != M:
+                name = jax.tree_util.keystr(path)
+                raise ValueError(
+                    f"args{name}: batched_args needs a leading axis of {M} members, got {shape}"
+                )
 
 
 def _frames(first: np.ndarray, n_save: int) -> np.ndarray:

@@ -14,6 +14,9 @@ fixed steps, work counts.
   arithmetic.
 * The reported right-hand-side count is the number of calls, counted by a host
   callback inside the compiled loop.
+* Members with their own ``args`` and save times (``batched_args``, ``t_save``
+  of shape ``(M, n_save)``) are the runs alone: each its own start, end, and
+  step control.
 """
 
 from __future__ import annotations
@@ -136,6 +139,41 @@ def test_a_failing_member_stops_and_the_others_finish():
     assert res.saved[1] < 6 and np.isnan(res.y[1, -1]).all()
     assert 0.3 < res.t_stop[1] < 0.5
     np.testing.assert_allclose(res.y[1, 1:4, 0, 0], 1 / (1 / 3 - ts[1:4]), rtol=1e-5)
+
+
+def decay_rhs(t, y, k):
+    # y0' = -k y0 (y0 = exp(-k (t - t0))), y1' = -cos(t) y1 (y1 = exp(sin t0 - sin t))
+    return jnp.stack([-k * y[0], -jnp.cos(t) * y[1]])
+
+
+def test_members_with_their_own_args_and_save_times_are_the_runs_alone():
+    k = np.array([0.5, 1.0, 2.0])
+    ts = np.stack([np.linspace(0, 1, 11), np.linspace(0, 2, 11), np.linspace(0.5, 1.5, 11)])
+    y0 = np.ones((3, 2, 1))
+    kw = dict(rtol=1e-10, atol=1e-14)
+    res = integrate(decay_rhs, y0, ts, k, batched_args=True, **kw)
+    assert res.status == ["ok"] * 3 and res.t.shape == (3, 11)
+    for i in range(3):
+        one = integrate(decay_rhs, y0[i : i + 1], ts[i], k[i], **kw)
+        # the same steps; the vectorised arithmetic rounds differently (measured 4e-15)
+        assert res.steps[i] == one.steps[0] and res.rejected[i] == one.rejected[0]
+        np.testing.assert_allclose(res.y[i], one.y[0], rtol=0, atol=1e-13)
+        t0 = ts[i, 0]
+        exact_i = [np.exp(-k[i] * (ts[i] - t0)), np.exp(np.sin(t0) - np.sin(ts[i]))]
+        assert np.abs(res.y[i, :, :, 0] - np.array(exact_i).T).max() < 1e-9
+    assert len(set(res.steps)) == 3  # the members took their own steps
+    # fixed steps from each member's own start (t0 + j dt)
+    fixed = integrate(decay_rhs, y0, ts, k, batched_args=True, dt=0.03)
+    for i in range(3):
+        assert fixed.steps[i] == integrate(decay_rhs, y0[i : i + 1], ts[i], k[i], dt=0.03).steps[0]
+
+
+def test_per_member_arguments_need_a_row_per_member():
+    y0 = np.ones((3, 2, 1))
+    with pytest.raises(ValueError, match=r"args: batched_args needs a leading axis of 3"):
+        integrate(decay_rhs, y0, np.linspace(0, 1, 5), np.ones(2), batched_args=True)
+    with pytest.raises(ValueError, match=r"t_save: expected \(n_save,\) or \(3, n_save\)"):
+        integrate(decay_rhs, y0, np.ones((2, 5)), 1.0)
 
 
 def test_every_method_is_the_pair_it_claims():
