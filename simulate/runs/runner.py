@@ -23,18 +23,30 @@ linearly on the finite-volume grid).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
 import numpy as np
 
+from simulate.engine.grids import FDGrid
 from simulate.engine.integrate import integrate
+from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
 from simulate.runs.result import RunResult
 from simulate.runs.solver import SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
 
-__all__ = ["SOLVERS", "RunResult", "run", "run_many", "batch_key", "build_solver", "RunFailed"]
+__all__ = [
+    "SOLVERS",
+    "RunResult",
+    "run",
+    "run_many",
+    "shared_key",
+    "save_times",
+    "build_solver",
+    "RunFailed",
+]
 
 
 class RunFailed(RuntimeError):
@@ -50,16 +62,54 @@ class RunFailed(RuntimeError):
 RADIUS_FLOOR = 1e-3
 
 
-def batch_key(scene) -> str:
-    """What must be equal for scenes to be integrated as one batch.
+def shared_key(scene) -> str:
+    """What the members of one batch share: scenes with equal keys can be run
+    together by :func:`run_many`.
 
-    Everything but the ``[initial]`` section: the members of a batch share the
-    solver, the tube (and its growth) and the save times, and differ only in
-    their initial states (seeds, noise, modes).
+    Static (in the key: it selects the compiled program, or the batch's one
+    schedule): the grid's method and ``n``, the boundary, the effects, the
+    coupling, the model's laws and constants, the stepper, ``rtol``/``atol`` or
+    ``dt_s``, the regularisation's kind, the presence of ``[flow]``, the number
+    of frames, and a growing tube's whole tube, growth and run (its grid doubles
+    at the same times for every member).
+
+    Traced (not in the key: each member has its own value in the same
+    program): ``[initial]`` (seeds, noise, modes, a saved state), and without
+    growth ``[parameters]``, ``tube.length_m``, ``run.t_end_s`` and
+    ``run.save_every_s`` (the frame count being equal), ``numerics.cutoff_fraction``
+    (the cut-off wavenumber is traced; the finite-volume grid's static
+    ``cutoff`` switch is then on for the batch when any member's cut removes a
+    mode) and the ``[flow]`` values.
     """
     data = scene.to_dict()
     data.pop("initial", None)
+    if scene.growth is None:
+        data.pop("parameters")
+        data["tube"].pop("length_m")
+        data.pop("flow", None)
+        data["flow"] = scene.flow is not None
+        data["run"] = {"frames": len(save_times(scene))}
+        data["numerics"].pop("cutoff_fraction")
     return json.dumps(data, sort_keys=True, default=str)
+
+
+def save_times(scene) -> np.ndarray:
+    """The times a run of ``scene`` saves at: every ``save_every_s`` from 0, and
+    ``t_end_s`` (the last interval clipped)."""
+    r = scene.run
+    t = np.arange(0.0, r.t_end_s + 0.5 * r.save_every_s, r.save_every_s)
+    t[-1] = min(t[-1], r.t_end_s)
+    return t
+
+
+def _differences(a, b, prefix: str = "") -> list[str]:
+    """The keys (``section.key``) where two scenes' key data differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            out += _differences(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [prefix[:-1]]
 
 
 def run(scene, *, progress: bool = False) -> RunResult:
@@ -77,13 +127,20 @@ def run(scene, *, progress: bool = False) -> RunResult:
 
 
 def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
-    """Integrate scenes that differ only in ``[initial]`` as one batch.
+    """Integrate scenes with equal :func:`shared_key` as one batch.
 
     The engine advances all members in one compiled call per chunk
     (:func:`simulate.engine.integrate.integrate`, ``vmap`` over the members),
     each with its own step size and error control, so every member meets its
     tolerance; a member that fails stops and its result (``status ==
-    "failed"``) holds what it had computed.
+    "failed"``) holds what it had computed.  Members that differ only in
+    ``[initial]`` share one problem and one set of save times (the program of
+    an ensemble); members that differ in traced values too (a sweep's points:
+    parameters, length, run length, cut-off) each get their own
+    (``batched_args``, and save times per member when they differ), and each
+    member's initial state is made on its own grid, as its run alone would be.
+    A batch takes as many steps as its slowest member: the cheap members ride
+    along, masked, so a batch of very different costs costs its slowest.
 
     In each result's ``work``, ``steps``, ``rejected``, ``nfev`` (right-hand
     sides) and the chosen step sizes are the member's own; ``wall_s`` (the
@@ -93,39 +150,34 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     Raises
     ------
     ValueError
-        If the scenes differ in more than ``[initial]`` (see :func:`batch_key`).
+        If the scenes differ in what a batch shares (:func:`shared_key`); the
+        message names the keys.
     InitialStateError
         If a member's initial state is invalid (nothing is run).
     """
     scenes = list(scenes)
     if not scenes:
         return []
-    if len({batch_key(sc) for sc in scenes}) > 1:
-        raise ValueError("run_many: the scenes differ in more than [initial]")
+    _check_shared(scenes)
     scene = scenes[0]
     M = len(scenes)
     nu, tube = scene.numerics, scene.tube
-    L0 = tube.length_m
     growth = scene.growth
-    t_save = np.arange(
-        0.0, scene.run.t_end_s + 0.5 * scene.run.save_every_s, scene.run.save_every_s
-    )
-    t_save[-1] = min(t_save[-1], scene.run.t_end_s)
-
-    def length(t):
-        t = np.asarray(t, dtype=float).reshape(-1, 1)
-        if growth is None:
-            return np.full_like(t, L0)
-        return np.minimum(L0 + growth.rate_m_per_s * t, growth.final_length_m)
+    # members with values of their own (a sweep's points); never with growth
+    own = len({_member_values(sc) for sc in scenes}) > 1
+    t_rows = [save_times(sc) for sc in scenes]
+    t_save = t_rows[0]
+    per_member_t = own and any(not np.array_equal(t, t_save) for t in t_rows)
+    lengths = [_length_law(sc) for sc in scenes]
 
     # Segments between refinements (one segment without growth).
     bounds = [0.0]
     sizes = [nu.n]
     if growth is not None:
-        L_seg = L0
+        L_seg = tube.length_m
         while 2 * L_seg < growth.final_length_m:
             L_seg *= 2
-            bounds.append((L_seg - L0) / growth.rate_m_per_s)
+            bounds.append((L_seg - tube.length_m) / growth.rate_m_per_s)
             sizes.append(sizes[-1] * 2)
     bounds.append(math.inf)
 
@@ -146,29 +198,42 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     h_sum, h_count = np.zeros(M), np.zeros(M)
     live = list(range(M))  # members still running, in the order of ``y``
     y = None
-    grid = solver = None
+    grid = None
     spectral = nu.method == "spectral"
     periodic = tube.boundary == "periodic"
     for seg, n in enumerate(sizes):
-        grid, solver = build_solver(scene, n)
+        if own:
+            built = [build_solver(sc, n) for sc in scenes]
+            problem = _stacked([solver.problem for _, solver in built])
+        else:
+            built = [build_solver(scene, n)] * M
+            problem = built[0][1].problem
+        grid = built[0][0]
         t0 = bounds[seg]
-        if y is None:
+        if y is None:  # each member on its own grid (its own cut-off), as alone
             y = np.concatenate(
-                [initial_state(sc.initial, tube.boundary, grid, L0, solver) for sc in scenes]
+                [
+                    initial_state(sc.initial, tube.boundary, g, sc.tube.length_m, solver)
+                    for sc, (g, solver) in zip(scenes, built, strict=True)
+                ]
             )
         else:
             y = resample(y, n, spectral, periodic)
-        inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
-        seg_t = np.concatenate([[t0], inside])
-        if t0 < bounds[seg + 1] < t_save[-1]:
-            seg_t = np.concatenate([seg_t, [bounds[seg + 1]]])
-        if len(seg_t) < 2:
+        if per_member_t:  # no growth: one segment, each member's own saves
+            seg_t = np.stack(t_rows)
+        else:
+            inside = t_save[(t_save > t0) & (t_save <= bounds[seg + 1])]
+            seg_t = np.concatenate([[t0], inside])
+            if t0 < bounds[seg + 1] < t_save[-1]:
+                seg_t = np.concatenate([seg_t, [bounds[seg + 1]]])
+        if seg_t.shape[-1] < 2:
             continue
         res = integrate(
             tendencies,
             y - 1.0,
             seg_t,
-            solver.problem,
+            problem,
+            batched_args=own,
             method=nu.stepper,
             rtol=nu.rtol,
             atol=nu.atol,
@@ -190,22 +255,23 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             work[i]["wall_s"] += res.wall_s
             work[i]["compile_s"] += res.compile_s
             saved = int(res.saved[row])
-            keep = np.isin(seg_t[:saved], t_save)
+            row_t = seg_t[row] if seg_t.ndim == 2 else seg_t
+            keep = np.isin(row_t[:saved], t_rows[i])
             keep[0] = seg == 0
             q, its = res.extra["observed"]
             for j in np.flatnonzero(keep):
                 frames[i].append(1.0 + res.y[row, j])
                 fluxes[i].append(q[row, j])
-                times[i].append(seg_t[j])
+                times[i].append(row_t[j])
             solve_its[i] += float(np.nansum(its[row, :saved]))
             solve_frames[i] += saved
             if res.status[row] != "ok":
                 status[i] = "failed"
-                message[i] = _failure_message(res, row, grid, length, nu)
+                message[i] = _failure_message(res, row, grid, lengths[i], nu)
             elif res.interrupted:
                 status[i], message[i] = (
                     "interrupted",
-                    f"interrupted at t = {seg_t[saved - 1]:.6g} s",
+                    f"interrupted at t = {row_t[saved - 1]:.6g} s",
                 )
             else:
                 survivors.append((row, saved))
@@ -227,10 +293,70 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
         work[i]["solve_iterations"] = float(solve_its[i] / count) if count else 0.0
         results.append(
             _result(
-                sc, grid, length, frames[i], fluxes[i], times[i], status[i], message[i], work[i]
+                sc, grid, lengths[i], frames[i], fluxes[i], times[i], status[i], message[i], work[i]
             )
         )
     return results
+
+
+def _check_shared(scenes) -> None:
+    """Refuse scenes whose :func:`shared_key` differs, naming the keys.
+
+    Raises
+    ------
+    ValueError
+        If two scenes differ in what a batch shares.
+    """
+    keys = [shared_key(sc) for sc in scenes]
+    other = next((j for j, k in enumerate(keys) if k != keys[0]), None)
+    if other is None:
+        return
+    diff = _differences(json.loads(keys[0]), json.loads(keys[other]))
+    raise ValueError(
+        f"run_many: scenes 0 and {other} differ in {', '.join(diff)}, which the members "
+        "of a batch share (shared_key: what selects the compiled program, the frame "
+        "count, and with growth the whole tube and run); run them in separate batches"
+    )
+
+
+def _member_values(scene) -> str:
+    """Everything of ``scene`` but ``[initial]``: equal for all members of an
+    ensemble, different between a sweep's points."""
+    data = scene.to_dict()
+    data.pop("initial", None)
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+def _length_law(scene):
+    """``L(t)`` of ``scene`` as a column ``(len(t), 1)``."""
+    L0, growth = scene.tube.length_m, scene.growth
+
+    def length(t):
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        if growth is None:
+            return np.full_like(t, L0)
+        return np.minimum(L0 + growth.rate_m_per_s * t, growth.final_length_m)
+
+    return length
+
+
+def _stacked(problems):
+    """The members' :class:`~simulate.engine.vector_field.Problem` as one, every
+    leaf with a leading axis ``M``.
+
+    The finite-volume grid's static ``cutoff`` switch (whether the projection
+    runs) must be one for all: on when any member's cut removes a mode.  For a
+    member whose cut removes nothing the projection is then the identity up to
+    round-off (its ``k_cut`` lies above every mode the transform keeps).
+    """
+    if isinstance(problems[0].grid, FDGrid):
+        cut = any(p.grid.cutoff for p in problems)
+        problems = [
+            dataclasses.replace(p, grid=dataclasses.replace(p.grid, cutoff=cut)) for p in problems
+        ]
+    return jax.tree_util.tree_map(
+        lambda *leaves: np.stack([np.asarray(v, dtype=float) for v in leaves]), *problems
+    )
 
 
 def _periods(scene, t: float) -> float:

@@ -6,14 +6,22 @@ is per member, and in the spectral one the Chebyshev iteration runs the count
 of the batch's worst member (the others get a more accurate solve).  The
 tolerance below is ten times the run's ``rtol``: a wrong member order, a
 shared step size or a lost member shows at order one.
+
+A batch of a sweep's points (members with their own parameters, length, save
+times and cut-off) equals the points run alone to within the integration
+tolerance, and a member that fails at its parameter value stops alone.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from simulate.runs.runner import batch_key, run, run_many
+from simulate.engine.grids import BOUNDARIES, FDGrid
+from simulate.engine.jaxconfig import jnp
+from simulate.runs.runner import run, run_many, save_times, shared_key
 from simulate.scenes.reading import load_scene
 
 QUICK = ["run.periods=4", "numerics.n=48", "initial.noise_modes=8", "numerics.rtol=1e-6"]
@@ -80,9 +88,100 @@ def test_a_failing_member_leaves_the_others_running():
     assert np.all(np.isfinite(res_small.eps))
 
 
-def test_scenes_that_differ_beyond_initial_are_refused():
-    a, b = load_scene("fig3", QUICK), load_scene("fig3", [*QUICK, "tube.length=3"])
-    assert batch_key(a) != batch_key(b)
-    assert batch_key(a) == batch_key(load_scene("fig3", [*QUICK, "initial.seed=9"]))
-    with pytest.raises(ValueError, match="more than \\[initial\\]"):
-        run_many([a, b])
+def test_scenes_that_differ_in_what_a_batch_shares_are_refused():
+    a = load_scene("fig3", QUICK)
+    assert shared_key(a) == shared_key(load_scene("fig3", [*QUICK, "initial.seed=9"]))
+    # traced values: a sweep's points share a batch
+    for item in ("tube.length=3", "parameters.eps_c=0.28", "numerics.cutoff_fraction=0.5"):
+        assert shared_key(a) == shared_key(load_scene("fig3", [*QUICK, item])), item
+    # what selects the program, or the frame count, does not
+    for item in ("numerics.n=64", 'numerics.stepper="bs32"', "run.periods=5"):
+        b = load_scene("fig3", [*QUICK, item])
+        assert shared_key(a) != shared_key(b), item
+    with pytest.raises(ValueError, match=r"scenes 0 and 1 differ in numerics\.n,"):
+        run_many([a, load_scene("fig3", [*QUICK, "numerics.n=64"])])
+    # a growing tube: its length and run stay shared (the grid doubles for all at once)
+    grow = ["growth.final_length=0.8", "growth.duration_periods=3", "numerics.n=16"]
+    g = load_scene("fig4_growth_closed", grow)
+    with pytest.raises(ValueError, match=r"differ in .*tube\.length_m"):
+        run_many([g, load_scene("fig4_growth_closed", [*grow, "tube.length_m=0.002"])])
+
+
+def test_a_projection_that_removes_nothing_is_the_identity(rng):
+    # A batch's finite-volume grid projects every member when any member's cut
+    # removes a mode; for the others (k_cut above every mode) that is an FFT
+    # round trip: the identity to round-off (measured: 4e-16 to 5e-16 relative).
+    L = 0.0142
+    for boundary in BOUNDARIES:
+        grid = FDGrid(48, boundary=boundary, k_cut=1e9, cutoff=True)
+        assert not grid.removes_modes(L, grid.k_cut)
+        f = rng.standard_normal((2, grid.size))
+        if grid.fixed_left:
+            f[:, 0] = 0.0
+        if grid.fixed_right:
+            f[:, -1] = 0.0
+        out = np.asarray(grid.project(jnp.asarray(f), L))
+        assert np.abs(out - f).max() <= 1e-14 * np.abs(f).max(), boundary
+        off = dataclasses.replace(grid, cutoff=False)
+        np.testing.assert_array_equal(np.asarray(off.project(jnp.asarray(f), L)), f)
+
+
+#: The members of a sweep's batch: the fig3 tube at n = 48 with other values of
+#: what is traced.  ``cut``: its own cut-off removes modes 23 and 24 (the others'
+#: removes none, so the batch projects all three); ``long``: another parameter
+#: value, tube length and save times (41 frames, as the others); ``pinch``:
+#: kappa = 0 leaves nothing to bound the deformation, and with 5 times the noise
+#: its radius reaches zero (measured: at 455 s of its 1300).
+MEMBERS = {
+    "long": ["parameters.eps_c=0.28", "tube.length=2.2", "run.t_end_s=300", "run.save_every_s=7.5"],
+    "cut": ["numerics.cutoff_fraction=0.4", "initial.seed=1"],
+    "pinch": ["parameters.kappa=0", "initial.noise=0.05", "run.t_end_s=1300"]
+    + ["run.save_every_s=32.5"],
+}
+
+
+@pytest.fixture(scope="module")
+def sweep_batch():
+    def scene(extra):
+        own_end = any(item.startswith("run.t_end_s") for item in extra)
+        return load_scene("fig3", [*(QUICK[1:] if own_end else QUICK), *extra])
+
+    scenes = {name: scene(extra) for name, extra in MEMBERS.items()}
+    return scenes, dict(zip(scenes, run_many(list(scenes.values())), strict=True))
+
+
+def test_a_batch_of_a_sweeps_points_equals_the_points_run_alone(sweep_batch):
+    scenes, together = sweep_batch
+    assert len({shared_key(sc) for sc in scenes.values()}) == 1
+    assert len({len(save_times(sc)) for sc in scenes.values()}) == 1
+    assert len({tuple(save_times(sc)) for sc in scenes.values()}) == 3
+    for name in ("long", "cut"):
+        sc, res = scenes[name], together[name]
+        one = run(sc)
+        assert res.status == "ok" and res.work["batch_size"] == 3
+        np.testing.assert_array_equal(res.t, save_times(sc))  # its own save times
+        np.testing.assert_array_equal(res.L, one.L)
+        # Not bitwise: the batch projects every member (round-off, above) and its
+        # vectorised arithmetic rounds differently, and each member's own step
+        # control then takes its own steps.  Both are solutions to within the
+        # tolerance: the global error of these runs at rtol 1e-6 is ~1e-5 of
+        # max|eps| (test_batch_equals_the_runs_one_by_one), so 1e-3 of max|eps|
+        # has a margin of 100 while a wrong parameter, length or time (the
+        # members differ at order one) fails it.  Measured: 1e-11 and 9e-11 of
+        # max|eps|, the same steps.
+        assert np.abs(res.eps - one.eps).max() <= 1e-3 * np.abs(one.eps).max(), name
+        assert abs(res.work["steps"] - one.work["steps"]) <= 2, name
+    assert np.abs(together["long"].eps[-1]).max() > 1e-3  # not a trivial (decayed) run
+
+
+def test_a_member_failing_at_its_parameter_value_stops_alone(sweep_batch):
+    scenes, together = sweep_batch
+    res = together["pinch"]
+    assert res.status == "failed"
+    assert res.message.startswith("radius reached zero (a < 0.001 a*) at z = ")
+    assert "\n" not in res.message
+    assert res.t[-1] < scenes["pinch"].run.t_end_s
+    for name in ("long", "cut"):  # the others ran to their own end
+        assert together[name].status == "ok"
+        assert together[name].t[-1] == pytest.approx(scenes[name].run.t_end_s)
+        assert np.isfinite(together[name].eps).all()
