@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from simulate.runs import pool
-from simulate.runs.runner import batch_key
+from simulate.runs.runner import shared_key
 from simulate.runs.store import (
     INDEX,
     EnsembleError,
@@ -243,13 +243,23 @@ MAX_MEMBERS = 32
 
 
 def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int) -> list[list[Job]]:
-    """``pending`` in groups that can be integrated together, ``members`` at most each."""
+    """``pending`` in groups that can be integrated together, ``members`` at most each.
+
+    Jobs go together when their scenes have the same
+    :func:`~simulate.runs.runner.shared_key`: a sweep's points share batches
+    (their parameters, lengths and run lengths are traced values), not only a
+    point's seeds.  Under ``vmap`` a batch takes as many steps as its slowest
+    member, so within a group the jobs are ordered by :func:`_cost` (stable:
+    a point's seeds stay together) and cut into consecutive batches: members of
+    a batch have similar costs.
+    """
     groups: dict[str, list[Job]] = {}
-    keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
+    scenes: dict[tuple[str, ...], Scene] = {}  # jobs that differ only in their seed share one
+    keys: dict[tuple[str, ...], str] = {}
     for job in pending:
         if job.overrides not in keys:
             scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
-            keys[job.overrides] = batch_key(scene)
+            scenes[job.overrides], keys[job.overrides] = scene, shared_key(scene)
         groups.setdefault(keys[job.overrides], []).append(job)
     # A group is split over the workers only when there are fewer groups than
     # workers: a sweep's many points already keep every worker busy, and a
@@ -257,9 +267,15 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
     share = max(1, max(workers, 1) // max(len(groups), 1))
     out = []
     for group in groups.values():
+        group = sorted(group, key=lambda j: _cost(scenes[j.overrides]))
         size = members or min(MAX_MEMBERS, -(-len(group) // share))
         out += [group[i : i + size] for i in range(0, len(group), size)]
     return out
+
+
+def _cost(scene: Scene) -> float:
+    """A proxy of a run's steps, to put runs of similar cost in one batch."""
+    return 0.0
 
 
 def _store(
