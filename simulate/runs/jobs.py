@@ -241,41 +241,74 @@ def _resume(
 #: no longer falls much, and an interruption would lose more work.
 MAX_MEMBERS = 32
 
+#: The batch a sweep's points are merged up to when each has fewer seeds: the
+#: cost per member-step falls 2.4 times from 1 to 8 members and little beyond
+#: (fig3, fd n = 128: 571, 238-410, 186-363, 276-306 us at 1, 8, 16, 32
+#: members, load 4-6), while under ``vmap`` a batch of several points takes
+#: the steps of its slowest (on an 8 x 8 sample of the nonlinear map, batches
+#: of 32 ordered by the best proxy took 1.3 times the member-steps of one
+#: point's 8 seeds per batch, in sweep order 1.8 times).
+MIX_MEMBERS = 8
+
 
 def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int) -> list[list[Job]]:
     """``pending`` in groups that can be integrated together, ``members`` at most each.
 
-    Jobs go together when their scenes have the same
-    :func:`~simulate.runs.runner.shared_key`: a sweep's points share batches
-    (their parameters, lengths and run lengths are traced values), not only a
-    point's seeds.  Under ``vmap`` a batch takes as many steps as its slowest
-    member, so within a group the jobs are ordered by :func:`_cost` (stable:
-    a point's seeds stay together) and cut into consecutive batches: members of
-    a batch have similar costs.
+    Jobs can go together when their scenes have the same
+    :func:`~simulate.runs.runner.shared_key`: a sweep's points may share a
+    batch (their parameters, lengths and run lengths are traced values), not
+    only a point's seeds.  Under ``vmap`` a batch takes as many steps as its
+    slowest member, so a point's seeds stay together and whole points are
+    merged only up to :data:`MIX_MEMBERS` members, neighbours in the order of
+    :func:`_cost` (a point with that many seeds is a batch of its own, split
+    at ``members`` or :data:`MAX_MEMBERS`).  With an explicit ``members`` the
+    ordered jobs are cut into batches of that size.
     """
-    groups: dict[str, list[Job]] = {}
-    scenes: dict[tuple[str, ...], Scene] = {}  # jobs that differ only in their seed share one
-    keys: dict[tuple[str, ...], str] = {}
+    groups: dict[str, dict[tuple[str, ...], list[Job]]] = {}  # key -> point -> its jobs
+    costs: dict[tuple[str, ...], float] = {}
+    keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
     for job in pending:
         if job.overrides not in keys:
             scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
-            scenes[job.overrides], keys[job.overrides] = scene, shared_key(scene)
-        groups.setdefault(keys[job.overrides], []).append(job)
+            keys[job.overrides], costs[job.overrides] = shared_key(scene), _cost(scene)
+        groups.setdefault(keys[job.overrides], {}).setdefault(job.overrides, []).append(job)
     # A group is split over the workers only when there are fewer groups than
     # workers: a sweep's many points already keep every worker busy, and a
     # whole group per batch costs less per run (one program for all its seeds).
-    share = max(1, max(workers, 1) // max(len(groups), 1))
-    out = []
+    points = sum(len(g) for g in groups.values())
+    share = max(1, max(workers, 1) // max(points, 1))
+    out: list[list[Job]] = []
     for group in groups.values():
-        group = sorted(group, key=lambda j: _cost(scenes[j.overrides]))
-        size = members or min(MAX_MEMBERS, -(-len(group) // share))
-        out += [group[i : i + size] for i in range(0, len(group), size)]
+        ordered = sorted(group.items(), key=lambda item: costs[item[0]])  # stable
+        if members is not None:
+            flat = [j for _, jobs in ordered for j in jobs]
+            out += [flat[i : i + members] for i in range(0, len(flat), members)]
+            continue
+        # small points merged, but into no fewer batches than workers
+        target = max(1, min(MIX_MEMBERS, -(-sum(map(len, group.values())) // max(workers, 1))))
+        mixed: list[Job] = []
+        for _, jobs in ordered:
+            if len(jobs) >= MIX_MEMBERS or share > 1:  # a point of its own
+                size = min(MAX_MEMBERS, -(-len(jobs) // share))
+                out += [jobs[i : i + size] for i in range(0, len(jobs), size)]
+                continue
+            if mixed and len(mixed) + len(jobs) > target:
+                out.append(mixed)
+                mixed = []
+            mixed += jobs
+        if mixed:
+            out.append(mixed)
     return out
 
 
 def _cost(scene: Scene) -> float:
-    """A proxy of a run's steps, to put runs of similar cost in one batch."""
-    return 0.0
+    """A proxy of a run's steps, to merge points of similar cost: its length over
+    the square of its grid spacing, ``t_end (n / L)^2`` (explicit steps over a
+    diffusive limit).  On an 8 x 8 sample of the nonlinear map it ordered the
+    points better than the sweep's order (batches of 16: 1.23 against 1.42
+    times the member-steps of the points run alone; the steps themselves, 1.12),
+    the linear growth rate (1.28) or the stiffness ``t_end max|s(k)|`` (1.25)."""
+    return scene.run.t_end_s * (scene.numerics.n / scene.tube.length_m) ** 2
 
 
 def _store(

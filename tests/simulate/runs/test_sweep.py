@@ -116,22 +116,37 @@ def test_the_progress_bar_counts_the_whole_grid(tmp_path):
     ]
 
 
-def test_a_sweeps_points_share_batches():
+def test_a_points_seeds_are_batched_together_when_points_keep_the_workers_busy():
     batch = sweep_batch("fig3", VARY, seeds=range(8), overrides=CHEAP)
     jobs = list(batch.jobs)
-    # nine points of eight seeds differ in traced values only (length, eps_c and
-    # with it the run's length): one group, cut into batches of at most 32
+    # nine points of eight seeds on two workers: one batch per point, whole (a
+    # batch of several points takes its slowest point's steps: jobs.MIX_MEMBERS)
     chunks = _chunks(batch, jobs, None, 2)
-    assert [len(c) for c in chunks] == [32, 32, 8]
+    assert [len(c) for c in chunks] == [8] * 9
+    assert all(len({j.overrides for j in c}) == 1 for c in chunks)
+    # one point on two workers: its seeds split over them (an ensemble's rule)
+    one = [j for j in jobs if j.overrides == jobs[0].overrides]
+    assert [len(c) for c in _chunks(batch, one, None, 2)] == [4, 4]
+    # an explicit --members wins (the points ordered by their cost, seeds together)
+    assert [len(c) for c in _chunks(batch, jobs, 3, 2)] == [3] * 24
+
+
+def test_a_sweeps_small_points_share_batches():
+    # nine points of two seeds differ in traced values only (length, eps_c and
+    # with it the run's length): whole points merged into batches of up to 8
+    batch = sweep_batch("fig3", VARY, seeds=range(2), overrides=CHEAP)
+    jobs = list(batch.jobs)
+    chunks = _chunks(batch, jobs, None, 2)
+    assert [len(c) for c in chunks] == [8, 8, 2]
     order = [j for c in chunks for j in c]
     assert sorted(order, key=jobs.index) == jobs  # each job once
     changes = sum(a.overrides != b.overrides for a, b in zip(order, order[1:], strict=False))
     assert changes == 8  # a point's seeds stay together
-    # one point on two workers: its seeds split over them (an ensemble's rule)
-    one = [j for j in jobs if j.overrides == jobs[0].overrides]
-    assert [len(c) for c in _chunks(batch, one, None, 2)] == [4, 4]
-    # an explicit --members wins
-    assert [len(c) for c in _chunks(batch, jobs, 3, 2)] == [3] * 24
+    # ... ordered by t_end (n / L)^2: the shortest tubes (the most steps) last
+    lengths = [dict(c[0].values)["tube.length"] for c in chunks]
+    assert lengths == sorted(lengths, reverse=True)
+    # never fewer batches than workers
+    assert [len(c) for c in _chunks(batch, jobs[:8], None, 2)] == [4, 4]
     # what selects the program still splits: two grids, two groups
     rest = [item for item in CHEAP if not item.startswith("numerics.n=")]
     two = sweep_batch("fig3", {"numerics.n": [32, 48]}, seeds=range(2), overrides=rest)
