@@ -6,11 +6,14 @@ its :class:`Job`\ s, each a set of further overrides and a seed.
 directory, in local processes or on a dask.distributed cluster, and stores
 each result as it arrives (:mod:`simulate.runs.store`).
 
-Jobs whose scenes differ only in ``[initial]`` (an ensemble's seeds; a sweep's
-seeds at one point) can be integrated together, ``members`` at a time, as one
-array (:func:`simulate.runs.runner.run_many`): the runs are the same to within the
-tolerance, and the cost per run falls because the Python overhead of a step is
-paid once for all members.  A batch whose start fails (say one member's
+Jobs whose scenes have the same :func:`~simulate.runs.runner.shared_key` (an
+ensemble's seeds; a sweep's points, which differ in traced values only) can be
+integrated together, ``members`` at a time, as one array
+(:func:`simulate.runs.runner.run_many`): the runs are the same to within the
+tolerance, and the cost per run falls because the overhead of a step is paid
+once for all members.  A batch takes as many steps as its slowest member, so
+by default a point's seeds are one batch and only points with fewer seeds are
+merged, up to :data:`MIX_MEMBERS` (:func:`_chunks`).  A batch whose start fails (say one member's
 initial state is invalid) is rerun one member at a time, so that each failure
 is recorded against its own run.
 
@@ -136,11 +139,12 @@ def run_batch(
     scheduler
         Address of a dask.distributed scheduler to run on instead.
     members
-        Runs integrated together as one array (jobs that differ only in
-        ``[initial]``); default: the pending runs of a group spread evenly over
-        the workers when there are fewer groups than workers (an ensemble),
-        else each group whole (a sweep's points), at most :data:`MAX_MEMBERS`
-        per batch.  1 runs each alone.
+        Runs integrated together as one array (jobs with the same
+        :func:`~simulate.runs.runner.shared_key`, ordered by :func:`_cost`);
+        default: a point's runs spread evenly over the workers when there are
+        fewer points than workers (an ensemble), else each point whole, at most
+        :data:`MAX_MEMBERS` per batch, and points of fewer runs merged up to
+        :data:`MIX_MEMBERS`.  1 runs each alone.
     store
         What each run's file keeps (:class:`~simulate.runs.store.Storage`: ``"all"``
         frames, the ``"last:K"`` periods, or the ``"summary"`` in the index
