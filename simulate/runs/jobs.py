@@ -6,11 +6,14 @@ its :class:`Job`\ s, each a set of further overrides and a seed.
 directory, in local processes or on a dask.distributed cluster, and stores
 each result as it arrives (:mod:`simulate.runs.store`).
 
-Jobs whose scenes differ only in ``[initial]`` (an ensemble's seeds; a sweep's
-seeds at one point) can be integrated together, ``members`` at a time, as one
-array (:func:`simulate.runs.runner.run_many`): the runs are the same to within the
-tolerance, and the cost per run falls because the Python overhead of a step is
-paid once for all members.  A batch whose start fails (say one member's
+Jobs whose scenes have the same :func:`~simulate.runs.runner.shared_key` (an
+ensemble's seeds; a sweep's points, which differ in traced values only) can be
+integrated together, ``members`` at a time, as one array
+(:func:`simulate.runs.runner.run_many`): the runs are the same to within the
+tolerance, and the cost per run falls because the overhead of a step is paid
+once for all members.  A batch takes as many steps as its slowest member, so
+by default a point's seeds are one batch and only points with fewer seeds are
+merged, up to :data:`MIX_MEMBERS` (:func:`_chunks`).  A batch whose start fails (say one member's
 initial state is invalid) is rerun one member at a time, so that each failure
 is recorded against its own run.
 
@@ -32,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from simulate.runs import pool
-from simulate.runs.runner import batch_key
+from simulate.runs.runner import shared_key
 from simulate.runs.store import (
     INDEX,
     EnsembleError,
@@ -136,11 +139,12 @@ def run_batch(
     scheduler
         Address of a dask.distributed scheduler to run on instead.
     members
-        Runs integrated together as one array (jobs that differ only in
-        ``[initial]``); default: the pending runs of a group spread evenly over
-        the workers when there are fewer groups than workers (an ensemble),
-        else each group whole (a sweep's points), at most :data:`MAX_MEMBERS`
-        per batch.  1 runs each alone.
+        Runs integrated together as one array (jobs with the same
+        :func:`~simulate.runs.runner.shared_key`, ordered by :func:`_cost`);
+        default: a point's runs spread evenly over the workers when there are
+        fewer points than workers (an ensemble), else each point whole, at most
+        :data:`MAX_MEMBERS` per batch, and points of fewer runs merged up to
+        :data:`MIX_MEMBERS`.  1 runs each alone.
     store
         What each run's file keeps (:class:`~simulate.runs.store.Storage`: ``"all"``
         frames, the ``"last:K"`` periods, or the ``"summary"`` in the index
@@ -241,25 +245,74 @@ def _resume(
 #: no longer falls much, and an interruption would lose more work.
 MAX_MEMBERS = 32
 
+#: The batch a sweep's points are merged up to when each has fewer seeds: the
+#: cost per member-step falls 2.4 times from 1 to 8 members and little beyond
+#: (fig3, fd n = 128: 571, 238-410, 186-363, 276-306 us at 1, 8, 16, 32
+#: members, load 4-6), while under ``vmap`` a batch of several points takes
+#: the steps of its slowest (on an 8 x 8 sample of the nonlinear map, batches
+#: of 32 ordered by the best proxy took 1.3 times the member-steps of one
+#: point's 8 seeds per batch, in sweep order 1.8 times).
+MIX_MEMBERS = 8
+
 
 def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int) -> list[list[Job]]:
-    """``pending`` in groups that can be integrated together, ``members`` at most each."""
-    groups: dict[str, list[Job]] = {}
+    """``pending`` in groups that can be integrated together, ``members`` at most each.
+
+    Jobs can go together when their scenes have the same
+    :func:`~simulate.runs.runner.shared_key`: a sweep's points may share a
+    batch (their parameters, lengths and run lengths are traced values), not
+    only a point's seeds.  Under ``vmap`` a batch takes as many steps as its
+    slowest member, so a point's seeds stay together and whole points are
+    merged only up to :data:`MIX_MEMBERS` members, neighbours in the order of
+    :func:`_cost` (a point with that many seeds is a batch of its own, split
+    at ``members`` or :data:`MAX_MEMBERS`).  With an explicit ``members`` the
+    ordered jobs are cut into batches of that size.
+    """
+    groups: dict[str, dict[tuple[str, ...], list[Job]]] = {}  # key -> point -> its jobs
+    costs: dict[tuple[str, ...], float] = {}
     keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
     for job in pending:
         if job.overrides not in keys:
             scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
-            keys[job.overrides] = batch_key(scene)
-        groups.setdefault(keys[job.overrides], []).append(job)
+            keys[job.overrides], costs[job.overrides] = shared_key(scene), _cost(scene)
+        groups.setdefault(keys[job.overrides], {}).setdefault(job.overrides, []).append(job)
     # A group is split over the workers only when there are fewer groups than
     # workers: a sweep's many points already keep every worker busy, and a
     # whole group per batch costs less per run (one program for all its seeds).
-    share = max(1, max(workers, 1) // max(len(groups), 1))
-    out = []
+    points = sum(len(g) for g in groups.values())
+    share = max(1, max(workers, 1) // max(points, 1))
+    out: list[list[Job]] = []
     for group in groups.values():
-        size = members or min(MAX_MEMBERS, -(-len(group) // share))
-        out += [group[i : i + size] for i in range(0, len(group), size)]
+        ordered = sorted(group.items(), key=lambda item: costs[item[0]])  # stable
+        if members is not None:
+            flat = [j for _, jobs in ordered for j in jobs]
+            out += [flat[i : i + members] for i in range(0, len(flat), members)]
+            continue
+        # small points merged, but into no fewer batches than workers
+        target = max(1, min(MIX_MEMBERS, -(-sum(map(len, group.values())) // max(workers, 1))))
+        mixed: list[Job] = []
+        for _, jobs in ordered:
+            if len(jobs) >= MIX_MEMBERS or share > 1:  # a point of its own
+                size = min(MAX_MEMBERS, -(-len(jobs) // share))
+                out += [jobs[i : i + size] for i in range(0, len(jobs), size)]
+                continue
+            if mixed and len(mixed) + len(jobs) > target:
+                out.append(mixed)
+                mixed = []
+            mixed += jobs
+        if mixed:
+            out.append(mixed)
     return out
+
+
+def _cost(scene: Scene) -> float:
+    """A proxy of a run's steps, to merge points of similar cost: its length over
+    the square of its grid spacing, ``t_end (n / L)^2`` (explicit steps over a
+    diffusive limit).  On an 8 x 8 sample of the nonlinear map it ordered the
+    points better than the sweep's order (batches of 16: 1.23 against 1.42
+    times the member-steps of the points run alone; the steps themselves, 1.12),
+    the linear growth rate (1.28) or the stiffness ``t_end max|s(k)|`` (1.25)."""
+    return scene.run.t_end_s * (scene.numerics.n / scene.tube.length_m) ** 2
 
 
 def _store(
