@@ -94,13 +94,15 @@ class FieldController(diffrax.AbstractAdaptiveStepSizeController):
     t_end: float
     dtmin: float
     pid: diffrax.PIDController
-    norm: Callable = optx.rms_norm
+    norm: Callable  # optx.rms_norm; an implicit solver's Newton test reads it
 
     def __init__(self, rtol, atol, *, q: float, t_end, dtmin):
         self.rtol = rtol
         self.atol = atol
         self.t_end = t_end
         self.dtmin = dtmin
+        # set here: a class-level function would be bound, norm(x) calling rms_norm(self, x)
+        self.norm = optx.rms_norm
         pcoeff, icoeff = pi_gains(q)
         self.pid = diffrax.PIDController(
             rtol=0.0,

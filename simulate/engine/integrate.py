@@ -27,6 +27,10 @@ Methods (``[numerics] stepper``), each with its source:
 * ``bs32``: Bogacki & Shampine (1989), *Appl. Math. Lett.* 2, 321-325; order
   3, an embedded order-2 estimate, FSAL; cubic Hermite dense output.
   :class:`diffrax.Bosh3`.
+* ``kvaerno5``: Kværnø (2004), *BIT* 44, 489-502; implicit (ESDIRK), A- and
+  L-stable, order 5, an embedded order-4 estimate, FSAL; cubic Hermite dense
+  output; the Jacobian by autodiff, dense.  For stiff runs (``regularisation =
+  "resolve"`` on fine grids); :mod:`simulate.engine.implicit`.
 
 The error control is :class:`~simulate.engine.controller.FieldController`
 (the size of the whole deviation sets the scale); with ``dt`` the steps are
@@ -43,6 +47,7 @@ import diffrax
 import numpy as np
 
 from simulate.engine.controller import FieldController, fresh_state
+from simulate.engine.implicit import RHS_PER_STEP, kvaerno5
 from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["METHODS", "Method", "Integration", "integrate"]
@@ -50,19 +55,36 @@ __all__ = ["METHODS", "Method", "Integration", "integrate"]
 
 @dataclass(frozen=True)
 class Method:
-    """An explicit Runge--Kutta pair: its diffrax solver, the order ``q`` of its
-    error estimate (for the controller) and the right-hand sides per step."""
+    """A Runge--Kutta pair: its diffrax solver, the order ``q`` of its error
+    estimate (for the controller) and the new stages per step.
+
+    ``implicit``: the solver takes tolerances for its Newton iterations
+    (``solver(rtol, atol)``; none: the controller's), and a step costs
+    :data:`~simulate.engine.implicit.RHS_PER_STEP` right-hand sides and a
+    Jacobian.
+    """
 
     name: str
-    solver: Callable[[], diffrax.AbstractSolver]
+    solver: Callable[..., diffrax.AbstractSolver]
     q: int
     stages: int
+    implicit: bool = False
+
+    @property
+    def rhs_per_step(self) -> int:
+        """Right-hand sides per attempted step."""
+        return RHS_PER_STEP if self.implicit else self.stages
+
+    def make(self, fixed: bool, rtol, atol) -> diffrax.AbstractSolver:
+        """The solver; with ``fixed`` steps an implicit one gets ``rtol``, ``atol``."""
+        return self.solver(rtol, atol) if self.implicit and fixed else self.solver()
 
 
 METHODS: dict[str, Method] = {
     "dopri5": Method("dopri5", diffrax.Dopri5, q=5, stages=6),
     "tsit5": Method("tsit5", diffrax.Tsit5, q=5, stages=6),
     "bs32": Method("bs32", diffrax.Bosh3, q=3, stages=3),
+    "kvaerno5": Method("kvaerno5", kvaerno5, q=5, stages=6, implicit=True),
 }
 
 
@@ -75,7 +97,8 @@ class Integration:
     ``stop[i]`` is the state where a failed member stopped and ``t_stop[i]`` its time.
     ``steps``, ``rejected`` and the chosen step sizes are per member; ``nfev``
     counts right-hand sides per member from the steps (``stages`` per step, one
-    per chunk start, two for the first step's estimate).  ``wall_s`` is the
+    per chunk start, two for the first step's estimate; an implicit method's
+    per step, and ``extra["jacobians"]``, one per attempted step).  ``wall_s`` is the
     integration only, ``compile_s`` the compilation of the two programs (zero
     when they came from this process's or the disk's cache).
     """
@@ -152,19 +175,20 @@ def _chunk(
     saveat = diffrax.SaveAt(ts=ts, t1=True, fn=save, controller_state=not fixed)
 
     def one(x0, h0, st):
+        solver = m.make(fixed, rtol, atol)
         if fixed:
             ctrl, st = diffrax.ConstantStepSize(), None
         else:
             ctrl = _controller(m, rtol, atol, t1, dtmin)
             first = h0 <= 0
-            h_first = ctrl.first_step(diffrax.ODETerm(f), t0, x0, args, m.solver().func, m.q)
+            h_first = ctrl.first_step(diffrax.ODETerm(f), t0, x0, args, solver.func, m.q)
             h0 = jnp.where(first, h_first, h0)
             st = jax.tree_util.tree_map(
                 lambda new, old: jnp.where(first, new, old), fresh_state(h0), st
             )
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(f),
-            m.solver(),
+            solver,
             t0,
             t1,
             h0,
@@ -341,6 +365,7 @@ def integrate(
             acc, rej = np.asarray(acc), np.asarray(rej)
             wall += _time.perf_counter() - t_clock
             starts += 1 if fixed else 3  # the solver's first stage; Hairer's two
+            starts += METHODS[method].implicit  # an implicit one's: two chord iterations
             k = len(ts)
             ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
             for i in np.flatnonzero(live):
@@ -391,8 +416,10 @@ def integrate(
         res.h_mean = np.where(chose, h_sum / np.maximum(count, 1), np.nan)
     else:
         res.h_min = res.h_max = res.h_mean = np.full(M, float(dt))
-    stages = METHODS[method].stages
-    res.nfev = stages * (steps + rejected) + starts
+    m = METHODS[method]
+    res.nfev = m.rhs_per_step * (steps + rejected) + starts
+    if m.implicit:  # one dense Jacobian per attempted step
+        res.extra["jacobians"] = steps + rejected
     return res
 
 

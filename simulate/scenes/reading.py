@@ -31,7 +31,7 @@ section         keys (default)
 [numerics]      ``method`` ("fd", or "spectral" for a periodic tube); ``n`` (128 per
                 λ_lin of the tube); ``rtol`` (1e-5, relative to the deviation from the
                 uniform state) or ``dt_s`` (fixed steps); ``atol`` (1e-16);
-                ``stepper`` ("dopri5", "tsit5", "bs32");
+                ``stepper`` ("dopri5", "tsit5", "bs32", or "kvaerno5": implicit);
                 ``regularisation`` ("cutoff" or "resolve"); ``cutoff_fraction`` (1.0)
 ==============  ==============================================================
 
@@ -84,7 +84,7 @@ __all__ = [
 
 BOUNDARIES: tuple[str, ...] = ("periodic", "closed", "sealed", "flow")
 METHODS: tuple[str, ...] = ("spectral", "fd")
-STEPPERS: tuple[str, ...] = ("dopri5", "tsit5", "bs32")
+STEPPERS: tuple[str, ...] = ("dopri5", "tsit5", "bs32", "kvaerno5")
 REGULARISATIONS: tuple[str, ...] = ("cutoff", "resolve")
 NOISE_BASES: tuple[str, ...] = ("modes", "white")
 
