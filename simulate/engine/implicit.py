@@ -121,7 +121,9 @@ class FieldChord(diffrax.VeryChord):
 
         def identity():  # LU = I, no pivoting
             return jax.tree_util.tree_map(
-                lambda x: jnp.eye(n, dtype=x.dtype) if x.ndim == 2 else jnp.arange(n, dtype=x.dtype),
+                lambda x: (
+                    jnp.eye(n, dtype=x.dtype) if x.ndim == 2 else jnp.arange(n, dtype=x.dtype)
+                ),
                 arrays,
             )
 
@@ -147,9 +149,7 @@ class FieldChord(diffrax.VeryChord):
         size = self.norm(y_partial + diagonal * prod(new_y, control))  # the stage's
         # a correction at round-off has converged (diffrax's `small`); else the rate
         # of two round-off corrections, noise, can read as a divergence
-        scaled = jnp.where(
-            change <= ROUND_OFF * size, 0.0, change / (self.atol + self.rtol * size)
-        )
+        scaled = jnp.where(change <= ROUND_OFF * size, 0.0, change / (self.atol + self.rtol * size))
         return new_y, eqx.tree_at(lambda s: s.diffsize, new_state, scaled), aux
 
 

@@ -452,4 +452,6 @@ def _failure(code: int, fixed: bool) -> str:
         return "too many steps"
     if code == int(diffrax.RESULTS.dt_min_reached._value):
         return "step size collapsed"
+    if code == int(diffrax.RESULTS.nonlinear_divergence._value):  # fixed implicit steps
+        return "Newton iterations did not converge"
     return f"diffrax result {code}"
