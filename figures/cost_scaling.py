@@ -10,7 +10,12 @@ What it shows
       regularisation (``cutoff``: the short-wave band is removed) and without it
       (``resolve``);
     * the tube length L = 1 to 16 λ_lin at the Fig 3 resolution, 64 points per
-      λ_lin (n = 64 L / λ_lin), ``cutoff``.
+      λ_lin (n = 64 L / λ_lin), ``cutoff``;
+    * without the cut-off, the implicit stepper ``kvaerno5`` beside dopri5
+      (:mod:`simulate.engine.implicit`: a dense 2n x 2n Jacobian by autodiff and
+      its LU per step), n = 32 to 1024 (finite volumes) and 256 (spectral), in
+      the first pass only; ``implicit_gain`` in the JSON is its steps and wall
+      time per period over dopri5's at each n.
 
     Each point is run at two tolerances, ``rtol`` = 1e-4 and 1e-6 (``atol`` =
     1e-3 ``rtol``).  Where the step is set by accuracy, dopri5 takes about
@@ -23,7 +28,8 @@ What it shows
     against 60 periods of the Fig 3 scene is in ``docs/work_precision.md``),
     6 noise modes per λ_lin (n = 32 holds 12), seed 0, one save at the end.  Median of
     ``--repeat`` (3) runs of :func:`simulate.runs.runner.run`, the repeats as whole
-    passes over all points.  Exponents are fitted
+    passes over all points, each run's wall time without its compilation; the
+    machine's load before and after each run is in its record.  Exponents are fitted
     (least squares in log-log) over the last three points of each sweep, where
     the fixed per-call overhead (about 0.4 ms, Python and numpy dispatch) matters
     least; with the cut-off n goes to 65536 to reach the arithmetic's own scaling.
@@ -69,9 +75,10 @@ def protocol(quick: bool) -> dict:
             "repeat": 1,
             "periods": 1,
             "n": {
-                ("spectral", "cutoff"): [32, 64, 128],
-                ("fd", "cutoff"): [32, 64, 128],
-                ("fd", "resolve"): [128, 512],
+                ("spectral", "cutoff", "dopri5"): [32, 64, 128],
+                ("fd", "cutoff", "dopri5"): [32, 64, 128],
+                ("fd", "resolve", "dopri5"): [128, 512],
+                ("fd", "resolve", "kvaerno5"): [64],
             },
             "lengths": {"spectral": [1, 2], "fd": [1, 2]},
             "fit_points": 2,
@@ -80,17 +87,22 @@ def protocol(quick: bool) -> dict:
         "repeat": 3,
         "periods": 2,
         "n": {
-            ("spectral", "cutoff"): [2**k for k in range(5, 17)],
-            ("fd", "cutoff"): [2**k for k in range(5, 17)],
-            ("spectral", "resolve"): [32, 64, 128, 256, 512],
-            ("fd", "resolve"): [32, 64, 128, 256, 512, 1024],
+            ("spectral", "cutoff", "dopri5"): [2**k for k in range(5, 17)],
+            ("fd", "cutoff", "dopri5"): [2**k for k in range(5, 17)],
+            ("spectral", "resolve", "dopri5"): [32, 64, 128, 256, 512],
+            ("fd", "resolve", "dopri5"): [32, 64, 128, 256, 512, 1024],
+            # the implicit stepper: a dense 2n x 2n Jacobian and its LU per step
+            ("spectral", "resolve", "kvaerno5"): [32, 64, 128, 256],
+            ("fd", "resolve", "kvaerno5"): [32, 64, 128, 256, 512, 1024],
         },
+        # the implicit points run in the first pass only (n = 1024: minutes per run)
+        "implicit_repeat": 1,
         "lengths": {"spectral": [1, 2, 4, 8, 16], "fd": [1, 2, 4, 8, 16]},
         "fit_points": 3,
     }
 
 
-def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dict):
+def _scene(method: str, reg: str, n: int, length: float, rtol: float, stepper: str, proto: dict):
     """The Fig 3 tube of ``length`` λ_lin on ``n`` points, ``proto['periods']`` periods."""
     from simulate import load_scene
 
@@ -100,6 +112,7 @@ def _scene(method: str, reg: str, n: int, length: float, rtol: float, proto: dic
         [
             f'numerics.method="{method}"',
             f'numerics.regularisation="{reg}"',
+            f'numerics.stepper="{stepper}"',
             f"numerics.n={n}",
             f"numerics.rtol={rtol!r}",
             f"numerics.atol={1e-3 * rtol!r}",
@@ -122,18 +135,22 @@ def _once(scene) -> tuple[float, dict, str]:
     with warnings.catch_warnings():  # a stopped run is recorded as failed, not warned about
         warnings.simplefilter("ignore", RuntimeWarning)
         result = simulate.run(scene)  # its summary, never read here, is not computed
-    wall = time.perf_counter() - start
+    # without the compilation (the first pass's, or the disk cache's loading)
+    wall = time.perf_counter() - start - result.work["compile_s"]
     status = "ok" if result.status == "ok" else f"failed: {result.message}"
     return wall, result.work, status
 
 
-def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -> dict:
-    sweep, method, reg, n, length, rtol = job
+def _record(
+    job: tuple, walls: list[float], work: dict, status: str, P: float, loads: tuple
+) -> dict:
+    sweep, method, reg, n, length, rtol, stepper = job
     wall = statistics.median(walls)
     return {
         "sweep": sweep,
         "method": method,
         "regularisation": reg,
+        "stepper": stepper,
         "n": n,
         "length_over_lambda_lin": length,
         "rtol": rtol,
@@ -149,6 +166,8 @@ def _record(job: tuple, walls: list[float], work: dict, status: str, P: float) -
         "nfev_per_period": work["nfev"] / P,
         "wall_per_rhs_s": wall / work["nfev"],
         "solve_iterations_per_rhs": work.get("solve_iterations", 0) / work["nfev"],
+        "load_start": loads[0],
+        "load_end": loads[1],
     }
 
 
@@ -161,10 +180,13 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     from simulate import code_commit, machine
 
     jobs = [
-        ("n", m, reg, n, 2.0, r) for (m, reg), ns in proto["n"].items() for n in ns for r in RTOLS
+        ("n", m, reg, n, 2.0, r, st)
+        for (m, reg, st), ns in proto["n"].items()
+        for n in ns
+        for r in RTOLS
     ]
     jobs += [
-        ("length", m, "cutoff", 64 * L, float(L), r)
+        ("length", m, "cutoff", 64 * L, float(L), r, "dopri5")
         for m, Ls in proto["lengths"].items()
         for L in Ls
         for r in RTOLS
@@ -172,7 +194,7 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     start = time.perf_counter()
     data = {"machine_start": machine(), "simulate_commit": code_commit(), "records": []}
     data["protocol"] = {k: v for k, v in proto.items() if k != "n"} | {
-        "n": {f"{m} {reg}": ns for (m, reg), ns in proto["n"].items()},
+        "n": {" ".join(key): ns for key, ns in proto["n"].items()},
         "rtols": RTOLS,
         "initial": "noise 0.03, 6 modes per lambda_lin, seed 0",
         "repeats": "whole passes over all points",
@@ -180,29 +202,44 @@ def simulate_all(proto: dict, progress: bool) -> dict:
     scenes = [_scene(*job[1:], proto) for job in jobs]
     walls: list[list[float]] = [[] for _ in jobs]
     works: list[tuple[dict, str]] = [({}, "")] * len(jobs)
-    bar = tqdm(total=len(jobs) * proto["repeat"], unit="run", disable=not progress)
-    for _ in range(proto["repeat"]):
+    loads: list[tuple] = [()] * len(jobs)
+    repeats = [
+        min(proto["repeat"], proto.get("implicit_repeat", proto["repeat"]))
+        if job[-1] != "dopri5"
+        else proto["repeat"]
+        for job in jobs
+    ]
+    bar = tqdm(total=sum(repeats), unit="run", disable=not progress)
+    for p in range(proto["repeat"]):
         for i, sc in enumerate(scenes):
+            if p >= repeats[i]:
+                continue
+            load = os.getloadavg()[0]
             wall, work, status = _once(sc)
             walls[i].append(wall)
             works[i] = (work, status)
+            loads[i] = (load, os.getloadavg()[0])
             bar.update(1)
     bar.close()
-    for job, w, (work, status) in zip(jobs, walls, works, strict=True):
-        data["records"].append(_record(job, w, work, status, proto["periods"]))
+    for job, w, (work, status), ld in zip(jobs, walls, works, loads, strict=True):
+        data["records"].append(_record(job, w, work, status, proto["periods"], ld))
     data["total_wall_s"] = time.perf_counter() - start
     data["machine_end"] = machine()
     data["fits"] = fits(data)
+    data["implicit_gain"] = implicit_gain(data)
     return data
 
 
-def _series(data: dict, sweep: str, method: str, reg: str, rtol: float) -> list[dict]:
+def _series(
+    data: dict, sweep: str, method: str, reg: str, rtol: float, stepper: str = "dopri5"
+) -> list[dict]:
     rs = [
         r
         for r in data["records"]
         if r["sweep"] == sweep
         and r["method"] == method
         and r["regularisation"] == reg
+        and r.get("stepper", "dopri5") == stepper
         and r["rtol"] == rtol
         and r["status"] == "ok"
     ]
@@ -223,17 +260,20 @@ def fits(data: dict) -> list[dict]:
     out = []
     for sweep, key in (("n", "n"), ("length", "length_over_lambda_lin")):
         combos = {
-            (r["method"], r["regularisation"]) for r in data["records"] if r["sweep"] == sweep
+            (r["method"], r["regularisation"], r.get("stepper", "dopri5"))
+            for r in data["records"]
+            if r["sweep"] == sweep
         }
-        for m, reg in sorted(combos):
+        for m, reg, st in sorted(combos):
             for rtol in RTOLS:
-                rs = _series(data, sweep, m, reg, rtol)[-proto["fit_points"] :]
+                rs = _series(data, sweep, m, reg, rtol, st)[-proto["fit_points"] :]
                 x = [r[key] for r in rs]
                 out.append(
                     {
                         "sweep": sweep,
                         "method": m,
                         "regularisation": reg,
+                        "stepper": st,
                         "rtol": rtol,
                         "range": [min(x), max(x)] if x else None,
                         "wall_per_period": _slope(x, [r["wall_per_period_s"] for r in rs]),
@@ -249,13 +289,15 @@ def stability_limited(data: dict) -> list[dict]:
     out = []
     for sweep in ("n", "length"):
         combos = {
-            (r["method"], r["regularisation"]) for r in data["records"] if r["sweep"] == sweep
+            (r["method"], r["regularisation"], r.get("stepper", "dopri5"))
+            for r in data["records"]
+            if r["sweep"] == sweep
         }
-        for m, reg in sorted(combos):
-            loose = _series(data, sweep, m, reg, RTOLS[0])
+        for m, reg, st in sorted(combos):
+            loose = _series(data, sweep, m, reg, RTOLS[0], st)
             tight = {
                 (r["n"], r["length_over_lambda_lin"]): r
-                for r in _series(data, sweep, m, reg, RTOLS[1])
+                for r in _series(data, sweep, m, reg, RTOLS[1], st)
             }
             for r in loose:
                 t = tight.get((r["n"], r["length_over_lambda_lin"]))
@@ -267,6 +309,7 @@ def stability_limited(data: dict) -> list[dict]:
                         "sweep": sweep,
                         "method": m,
                         "regularisation": reg,
+                        "stepper": st,
                         "n": r["n"],
                         "length_over_lambda_lin": r["length_over_lambda_lin"],
                         "steps_per_period": [r["steps_per_period"], t["steps_per_period"]],
@@ -278,11 +321,37 @@ def stability_limited(data: dict) -> list[dict]:
     return out
 
 
+def implicit_gain(data: dict) -> list[dict]:
+    """Per resolved point: kvaerno5's steps and wall time per period over dopri5's
+    (below 1: the implicit stepper is cheaper), and the dense Jacobian's size."""
+    out = []
+    for m in ("spectral", "fd"):
+        for rtol in RTOLS:
+            explicit = {r["n"]: r for r in _series(data, "n", m, "resolve", rtol)}
+            for r in _series(data, "n", m, "resolve", rtol, "kvaerno5"):
+                e = explicit.get(r["n"])
+                if e is None:
+                    continue
+                out.append(
+                    {
+                        "method": m,
+                        "rtol": rtol,
+                        "n": r["n"],
+                        "steps_ratio": r["steps_per_period"] / e["steps_per_period"],
+                        "wall_ratio": r["wall_per_period_s"] / e["wall_per_period_s"],
+                        "jacobian_mb": 8 * (2 * r["n"]) ** 2 / 1e6,
+                    }
+                )
+    return out
+
+
 STYLE = {
-    ("spectral", "cutoff"): ("C0", "-"),
-    ("fd", "cutoff"): ("C1", "-"),
-    ("spectral", "resolve"): ("C0", "--"),
-    ("fd", "resolve"): ("C1", "--"),
+    ("spectral", "cutoff", "dopri5"): ("C0", "-"),
+    ("fd", "cutoff", "dopri5"): ("C1", "-"),
+    ("spectral", "resolve", "dopri5"): ("C0", "--"),
+    ("fd", "resolve", "dopri5"): ("C1", "--"),
+    ("spectral", "resolve", "kvaerno5"): ("C2", ":"),
+    ("fd", "resolve", "kvaerno5"): ("C3", ":"),
 }
 
 
@@ -302,7 +371,7 @@ def plot(data: dict, out: Path) -> list[Path]:
         ("wall_per_rhs_s", "wall time per RHS call [s]"),
     )
     limited = {
-        (s["sweep"], s["method"], s["regularisation"], s["n"])
+        (s["sweep"], s["method"], s["regularisation"], s["stepper"], s["n"])
         for s in stability_limited(data)
         if s["stability_limited"]
     }
@@ -314,9 +383,9 @@ def plot(data: dict, out: Path) -> list[Path]:
     ):
         for col, (q, ylabel) in enumerate(quantities):
             ax = axes[row, col]
-            for (m, reg), (colour, ls) in STYLE.items():
+            for (m, reg, st), (colour, ls) in STYLE.items():
                 for rtol, marker in zip(RTOLS, ("o", "s"), strict=True):
-                    rs = _series(data, sweep, m, reg, rtol)
+                    rs = _series(data, sweep, m, reg, rtol, st)
                     if not rs:
                         continue
                     x = [r[key] for r in rs]
@@ -328,10 +397,10 @@ def plot(data: dict, out: Path) -> list[Path]:
                         color=colour,
                         ms=4,
                         mfc="none" if rtol == RTOLS[0] else colour,
-                        label=f"{m} {reg}, rtol {rtol:g}",
+                        label=f"{m} {reg} {st}, rtol {rtol:g}",
                     )
                     if q == "nfev_per_period":
-                        hit = [r for r in rs if (sweep, m, reg, r["n"]) in limited]
+                        hit = [r for r in rs if (sweep, m, reg, st, r["n"]) in limited]
                         ax.plot([r[key] for r in hit], [r[q] for r in hit], "x", color="k", ms=9)
             ax.set_xscale("log", base=2)
             ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -367,30 +436,37 @@ def report(data: dict) -> str:
             return "  -  " if v is None else f"{v:5.2f}"
 
         lines.append(
-            f"  {f['sweep']:6s} {f['method']:8s} {f['regularisation']:7s} rtol {f['rtol']:g}: "
+            f"  {f['sweep']:6s} {f['method']:8s} {f['regularisation']:7s} "
+            f"{f.get('stepper', 'dopri5'):8s} rtol {f['rtol']:g}: "
             f"wall/period {fmt(f['wall_per_period'])}  wall/RHS {fmt(f['wall_per_rhs'])}  "
             f"RHS/period {fmt(f['nfev_per_period'])}  over {f['range']}"
         )
     lines.append("wall per RHS call [ms] (spectral solve iterations per call) at rtol 1e-6:")
     for sweep in ("n", "length"):
-        for m, reg in STYLE:
-            rs = _series(data, sweep, m, reg, RTOLS[1])
+        for m, reg, st in STYLE:
+            rs = _series(data, sweep, m, reg, RTOLS[1], st)
             if rs:
                 cells = [
                     f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} "
                     f"({r['solve_iterations_per_rhs']:.1f})"
                     for r in rs
                 ]
-                lines.append(f"  {sweep:6s} {m:8s} {reg:7s} " + ", ".join(cells))
+                lines.append(f"  {sweep:6s} {m:8s} {reg:7s} {st:8s} " + ", ".join(cells))
     lines.append("steps per period at rtol 1e-4 | 1e-6 (rejected), ratio:")
     for s in stability_limited(data):
         x = s["n"] if s["sweep"] == "n" else f"L={s['length_over_lambda_lin']:g}"
         tag = "  stability-limited" if s["stability_limited"] else ""
         lines.append(
-            f"  {s['method']:8s} {s['regularisation']:7s} {x!s:>6}: "
+            f"  {s['method']:8s} {s['regularisation']:7s} {s['stepper']:8s} {x!s:>6}: "
             f"{s['steps_per_period'][0]:7.1f} ({s['rejected_per_period'][0]:.1f}) | "
             f"{s['steps_per_period'][1]:7.1f} ({s['rejected_per_period'][1]:.1f})  "
             f"{s['ratio']:.2f}{tag}"
+        )
+    lines.append("kvaerno5 / dopri5 without the cut-off (steps, wall per period; < 1: cheaper):")
+    for g in implicit_gain(data):
+        lines.append(
+            f"  {g['method']:8s} rtol {g['rtol']:g} n {g['n']:5d}: steps {g['steps_ratio']:6.3f}"
+            f"  wall {g['wall_ratio']:8.2f}  (Jacobian {g['jacobian_mb']:.1f} MB)"
         )
     return "\n".join(lines)
 
