@@ -38,7 +38,9 @@ Command
     ``python figures/cost_scaling.py`` writes ``cost_scaling.json`` and
     ``cost_scaling.png``/``.pdf`` beside this script and prints the fitted
     exponents; ``--plot-only`` redraws from the JSON; ``--quick`` (small n,
-    1 repeat) checks the plumbing for the tests.
+    1 repeat) checks the plumbing for the tests; ``--resolve-only`` runs the
+    sweeps without the cut-off alone (``python figures/cost_scaling.py
+    --resolve-only -o figures/cost_scaling_resolve.png``).
 
 Runtime
     Full: ``total_wall_s`` in the JSON (a few minutes on the shared 2-core
@@ -475,6 +477,11 @@ def main(argv: list[str] | None = None) -> int:
     """Measure (unless ``--plot-only``), write the JSON, draw, print the exponents."""
     parser = figure_parser(__doc__, HERE / "cost_scaling.png", quick="small n, 1 repeat")
     parser.add_argument("--repeat", type=positive_int, default=None, help="runs per point (3)")
+    parser.add_argument(
+        "--resolve-only",
+        action="store_true",
+        help="only the sweeps without the cut-off (dopri5 and kvaerno5 against n)",
+    )
     args = parser.parse_args(argv)
     path = data_path(args.output)
     if args.plot_only:
@@ -483,6 +490,9 @@ def main(argv: list[str] | None = None) -> int:
         proto = protocol(args.quick)
         if args.repeat:
             proto["repeat"] = args.repeat
+        if args.resolve_only:
+            proto["n"] = {k: v for k, v in proto["n"].items() if k[1] == "resolve"}
+            proto["lengths"] = {}
         data = simulate_all(proto, not args.quiet)
         write_data(path, data)
     paths = plot(data, args.output)
