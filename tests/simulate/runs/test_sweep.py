@@ -14,9 +14,8 @@ from simulate.runs.sweep import run_sweep, sweep_batch
 from simulate.scenes.reading import load_scene
 from tests.simulate.runs.test_ensemble import index, simulate
 
-# A cheap noisy scene: finite volumes (bitwise the same whatever batch a run is
-# in, so a run on the cluster must equal the local one exactly), 32 points, two
-# periods; the noise makes each seed a different run.
+# A cheap noisy scene: finite volumes, 32 points, two periods; the noise makes
+# each seed a different run.
 CHEAP = ['numerics.method="fd"', "numerics.n=32", "initial.noise_modes=8", "run.periods=2"]
 VARY = {"tube.length": [1.5, 2.0, 2.5], "parameters.eps_c": [0.28, 0.3, 0.32]}
 SEEDS = [0, 1]
@@ -80,20 +79,26 @@ def test_a_3x3x2_sweep_on_a_local_dask_cluster_equals_the_local_one(tmp_path):
             meta = json.loads(str(a["meta"]))
             assert meta["scene"] == json.loads(json.dumps(scene.to_dict()))
             assert meta["seed"] == seed
-            for name in ("t", "eps", "c"):
-                assert np.array_equal(a[name], b[name]), (entry["run"], name)
-            # the flux is computed from the state after the step, by a program of
-            # the batch's size: a batch of one (the rerun) and of two differ by
-            # round-off there (measured 1.3e-16 of max |Q|), not in the state
-            scale = np.abs(b["Q"]).max()
-            assert np.allclose(a["Q"], b["Q"], rtol=0, atol=1e-13 * scale), entry["run"]
+            assert np.array_equal(a["t"], b["t"]), entry["run"]
+            # A run shares its batch with other points (jobs.MIX_MEMBERS), and the
+            # batches differ between the cluster (8 workers assumed), the local
+            # pool (2) and the rerun: a member with its own values is its run
+            # alone to round-off amplified by its step control, not bitwise
+            # (test_batch: 1e-11 of max|eps| with the same steps).  1e-6 of the
+            # scale is far below the tolerance (rtol 1e-5) and far above that.
+            for name in ("eps", "c", "Q"):
+                scale = np.abs(b[name] - b[name].mean()).max()
+                assert np.allclose(a[name], b[name], rtol=0, atol=1e-6 * scale), (
+                    entry["run"],
+                    name,
+                )
         mine, theirs = (
             {k: v for k, v in e["summary"].items() if k != "work"} for e in (entry, other)
         )
-        # the flows to the round-off above; the rest (pattern, status, ...) exactly
+        # the numbers to the agreement above; the rest (pattern, status, ...) exactly
         numbers = {k for k, v in theirs.items() if type(v) in (int, float)}
         assert {k: mine[k] for k in numbers} == pytest.approx(
-            {k: theirs[k] for k in numbers}, rel=1e-12
+            {k: theirs[k] for k in numbers}, rel=1e-5, abs=1e-12
         )
         assert {k: v for k, v in mine.items() if k not in numbers} == {
             k: v for k, v in theirs.items() if k not in numbers
