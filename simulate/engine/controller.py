@@ -33,6 +33,7 @@ from collections.abc import Callable
 import diffrax
 import optimistix as optx
 
+from simulate.engine.controller_state import fresh_state
 from simulate.engine.jaxconfig import jax, jnp
 
 __all__ = ["FieldController", "fresh_state", "pi_gains"]
@@ -53,21 +54,6 @@ def pi_gains(q: float, beta: float = 0.08) -> tuple[float, float]:
     """
     p = beta * q
     return p, 1.0 - 0.75 * beta * q - p
-
-
-def fresh_state(h):
-    """The state of a :class:`FieldController` that has taken no step, its first
-    step ``h`` (any shape: one state per entry).
-
-    ``(PI memory, smallest, largest and summed chosen step, their count, the
-    step proposed next, whether the last step was rejected)``.  Hairer's DOPRI5
-    starts the PI memory at err = 1e-4 (diffrax at 1): the second step then
-    grows by 0.69 less, which avoids early rejections.
-    """
-    zero = jnp.zeros_like(h)
-    no = jnp.zeros(jnp.shape(h), bool)
-    pid = (1e4 + zero, 1.0 + zero, no)  # (1/err_n, 1/err_n-1, at dtmin)
-    return pid, jnp.inf + zero, zero, zero, jnp.zeros(jnp.shape(h), int), h, no
 
 
 def _rms(x):

@@ -48,17 +48,24 @@ fixed (``t0 + j dt``) and not controlled.
 
 from __future__ import annotations
 
+import importlib
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import diffrax
 import numpy as np
 
 from simulate.engine import exported
-from simulate.engine.controller import FieldController, fresh_state
-from simulate.engine.implicit import RHS_PER_STEP, kvaerno5
+from simulate.engine.controller_state import fresh_state
 from simulate.engine.jaxconfig import jax, jnp
+
+if TYPE_CHECKING:
+    import diffrax
+
+# diffrax (with equinox, optimistix, lineax: 0.6 s) is imported where a program
+# is traced, not here: a process whose programs come from the store of exported
+# programs (simulate.engine.exported) runs without it.
 
 __all__ = ["METHODS", "Method", "Integration", "integrate"]
 
@@ -75,15 +82,22 @@ class Method:
     """
 
     name: str
-    solver: Callable[..., diffrax.AbstractSolver]
+    source: str  # "module:attribute" of the solver's constructor, imported when used
     q: int
     stages: int
     implicit: bool = False
+    rhs: int | None = None  # per attempted step, if not ``stages``
+
+    @property
+    def solver(self) -> Callable[..., diffrax.AbstractSolver]:
+        """The solver's constructor."""
+        module, name = self.source.split(":")
+        return getattr(importlib.import_module(module), name)
 
     @property
     def rhs_per_step(self) -> int:
         """Right-hand sides per attempted step."""
-        return RHS_PER_STEP if self.implicit else self.stages
+        return self.stages if self.rhs is None else self.rhs
 
     def make(self, fixed: bool, rtol, atol) -> diffrax.AbstractSolver:
         """The solver; with ``fixed`` steps an implicit one gets ``rtol``, ``atol``."""
@@ -91,10 +105,14 @@ class Method:
 
 
 METHODS: dict[str, Method] = {
-    "dopri5": Method("dopri5", diffrax.Dopri5, q=5, stages=6),
-    "tsit5": Method("tsit5", diffrax.Tsit5, q=5, stages=6),
-    "bs32": Method("bs32", diffrax.Bosh3, q=3, stages=3),
-    "kvaerno5": Method("kvaerno5", kvaerno5, q=5, stages=6, implicit=True),
+    "dopri5": Method("dopri5", "diffrax:Dopri5", q=5, stages=6),
+    "tsit5": Method("tsit5", "diffrax:Tsit5", q=5, stages=6),
+    "bs32": Method("bs32", "diffrax:Bosh3", q=3, stages=3),
+    # 14 = simulate.engine.implicit.RHS_PER_STEP (two linearisations, two chord
+    # iterations of six stages; a test keeps the two equal)
+    "kvaerno5": Method(
+        "kvaerno5", "simulate.engine.implicit:kvaerno5", q=5, stages=6, implicit=True, rhs=14
+    ),
 }
 
 
@@ -137,6 +155,8 @@ def _event(floor: float | None, fixed: bool):
     """The event that stops a member: its radius below ``floor`` somewhere, or (fixed
     steps, which cannot reject) a state that is no longer finite."""
 
+    import diffrax
+
     def cond(t, y, args, **kwargs):
         stop = jnp.asarray(False)
         if floor is not None:
@@ -149,6 +169,8 @@ def _event(floor: float | None, fixed: bool):
 
 
 def _controller(method: Method, rtol, atol, t_end, dtmin):
+    from simulate.engine.controller import FieldController
+
     return FieldController(rtol, atol, q=method.q, t_end=t_end, dtmin=dtmin)
 
 
@@ -182,6 +204,8 @@ def _chunk(
     leading axis ``M`` (``ts`` then ``(M, chunk)``); ``args`` is per member
     with ``batched_args``.
     """
+    import diffrax
+
     m = METHODS[method]
 
     def save(t, y, args):
@@ -504,6 +528,8 @@ def chunk_size(frames: int, values_per_frame: int, budget_bytes: float = 32e6) -
 
 
 def _failure(code: int, fixed: bool) -> str:
+    import diffrax
+
     if code == int(diffrax.RESULTS.event_occurred._value):
         return "fixed step" if fixed else "radius"
     if code == int(diffrax.RESULTS.max_steps_reached._value):

@@ -89,3 +89,36 @@ def test_the_key_follows_the_code(monkeypatch):
     key = exported._key("affine", leaves, treedef, {"power": 2})
     monkeypatch.setattr(exported, "_code_fingerprint", lambda: "edited")
     assert exported._key("affine", leaves, treedef, {"power": 2}) != key
+
+
+_RUN = """
+import sys
+from simulate.commands.main import main
+code = main(["run", "fig3", "--set", "run.periods=1", "-o", sys.argv[1], "--quiet"])
+print("diffrax" in sys.modules, "equinox" in sys.modules)
+sys.exit(code)
+"""
+
+
+def test_a_second_simulate_run_loads_its_program_without_diffrax(tmp_path):
+    """The whole path: the first process exports the chunk program, the second
+    loads it, never imports diffrax or equinox, and writes the same run."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ACTIVE_TUBE_CACHE=str(tmp_path / "cache"))
+    env.pop("ACTIVE_TUBE_XLA_CACHE", None)
+    out = []
+    for i in range(2):
+        path = tmp_path / f"run{i}.npz"
+        done = subprocess.run(
+            [sys.executable, "-c", _RUN, str(path)], env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        out.append((done.stdout.split()[-2:], np.load(path)))
+    assert out[0][0] == ["True", "True"]  # the first one traced the program
+    assert out[1][0] == ["False", "False"]
+    assert len(list((tmp_path / "cache" / "exported").glob("*.jaxexport"))) == 1
+    for key in ("eps", "c", "Q", "t"):
+        np.testing.assert_array_equal(out[0][1][key], out[1][1][key])

@@ -113,3 +113,9 @@ def test_the_scene_reader_knows_the_implicit_stepper():
     assert scene_from_dict({"numerics": {"stepper": "kvaerno5"}}).numerics.stepper == "kvaerno5"
     with pytest.raises(ValueError, match='"kvaerno5"'):
         scene_from_dict({"numerics": {"stepper": "radau5"}})
+
+
+def test_the_method_table_counts_the_implicit_steps_as_the_solver_does():
+    from simulate.engine.implicit import RHS_PER_STEP
+
+    assert METHODS["kvaerno5"].rhs_per_step == RHS_PER_STEP
