@@ -58,7 +58,8 @@ def main() -> None:
         exact = at_nodes(ref, np.asarray(r.z).ravel())
         err = np.linalg.norm(e - exact) / np.linalg.norm(exact)
         w = r.work
-        print(f"{n:4d} {rtol:7.0e} {err:9.3e} {w['steps']:6d} {w['rejected']:8d} {w['wall_s']:7.3f}")
+        counts = f"{w['steps']:6d} {w['rejected']:8d} {w['wall_s']:7.3f}"
+        print(f"{n:4d} {rtol:7.0e} {err:9.3e} {counts}")
 
 
 if __name__ == "__main__":
