@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from simulate.engine.integrate import METHODS, integrate
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.runs.runner import build_solver
 from simulate.scenes.reading import STEPPERS, load_scene, scene_from_dict
+
+from .linear import mode_one_propagator, mode_one_residual
 
 CALLS: list[int] = []
 
@@ -92,14 +93,8 @@ def test_small_modes_without_the_cutoff_are_the_exact_linear_solution():
     assert res.status == ["ok", "ok"]
     J = solver.jacobian(np.ones((2, grid.size)), L)
     # mode 1 (cos, sin of A and g) is invariant under the circulant operators
-    zero = np.zeros_like(x)
-    B = np.stack(
-        [np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]]
-        + [np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]],
-        axis=1,
-    )
-    Bp = np.linalg.pinv(B)
-    propagator = B @ expm(Bp @ J @ B * t_end) @ Bp
+    assert mode_one_residual(J, x) < 1e-9
+    propagator = mode_one_propagator(J, x, t_end)
     for i in range(2):
         X0 = (y0[i] - 1.0).reshape(-1)
         X = propagator @ X0

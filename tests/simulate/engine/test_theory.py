@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.integrate import METHODS
@@ -22,6 +21,8 @@ from stability.laws import Laws
 from stability.model import Model
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
+
+from .linear import mode_one_propagator, mode_one_residual
 
 P = Parameters()
 SPEC = analyse(P)
@@ -159,19 +160,10 @@ def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, a
     J = solver.jacobian(np.ones((2, grid.size)), L)
     A0 = (1 + r.eps[0]) ** 2
     X0 = np.concatenate([A0 - 1, r.c[0] * A0 - 1])
-    # the periodic grid's operators are circulant: mode 1 (cos, sin of A and g) is
-    # an invariant subspace, and exp(J t) is taken there (the whole J holds fast
-    # decaying modes whose exponential overflows in scaling and squaring)
+    # exp(J t) on mode 1, an invariant subspace of the periodic grid's operators
     x = 2 * np.pi * grid.nodes(np.array([L]))[0] / L
-    zero = np.zeros_like(x)
-    B = np.stack(
-        [np.r_[np.cos(x), zero], np.r_[np.sin(x), zero]]
-        + [np.r_[zero, np.cos(x)], np.r_[zero, np.sin(x)]],
-        axis=1,
-    )
-    Bp = np.linalg.pinv(B)
-    assert np.abs(J @ B - B @ (Bp @ J @ B)).max() < 1e-9 * np.abs(J @ B).max()
-    X = B @ (expm(Bp @ J @ B * r.t[-1]) @ (Bp @ X0))
+    assert mode_one_residual(J, x) < 1e-9
+    X = mode_one_propagator(J, x, r.t[-1]) @ X0
     u = X[: grid.size]
     eps_linear = u / (1 + np.sqrt(1 + u))
     err = np.linalg.norm(r.eps[-1] - eps_linear) / np.linalg.norm(eps_linear)
