@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tests.timeouts import HUNG_S
+
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "api"
 
 
@@ -15,7 +17,7 @@ def test_api_reference_builds_without_warnings(tmp_path):
         + [str(DOCS), str(tmp_path / "html")],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=HUNG_S,
     )
     assert proc.returncode == 0, proc.stderr
     page = (tmp_path / "html" / "modules.html").read_text(encoding="utf-8")

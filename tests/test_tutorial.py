@@ -18,6 +18,7 @@ import pytest
 
 import simulate
 import stability
+from tests.timeouts import HUNG_S
 
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.py"
 PICTURES = ("dispersion.png", "run.png", "ensemble.png", "branch.png")
@@ -30,7 +31,7 @@ def tutorial(tmp_path_factory):
         [sys.executable, str(TUTORIAL), "--quick", "--out", str(out)],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=HUNG_S,
         cwd=out,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]

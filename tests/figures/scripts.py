@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+from tests.timeouts import HUNG_S
+
 FIGURES = Path(__file__).resolve().parents[2] / "figures"
 
 
@@ -22,7 +24,7 @@ def load(name: str) -> ModuleType:
 
 
 def run_quick(
-    name: str, out: Path, *extra: str, timeout: float = 180
+    name: str, out: Path, *extra: str, timeout: float = HUNG_S
 ) -> tuple[dict, subprocess.CompletedProcess]:
     """Run ``figures/<name>.py --quick --quiet -o out`` (and ``extra``); check that it
     succeeded and wrote the figure (PNG, PDF) and its JSON; return the JSON and the run."""

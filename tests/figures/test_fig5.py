@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.timeouts import HUNG_S
+
 from .scripts import load, run_quick
 
 
@@ -17,7 +19,7 @@ def _load():
 
 def _quick(tmp_path: Path, *extra: str) -> dict:
     runs = ["--runs", str(tmp_path / "runs")]
-    return run_quick("fig5_imposed_flow", tmp_path / "fig5.png", *runs, *extra, timeout=120)[0]
+    return run_quick("fig5_imposed_flow", tmp_path / "fig5.png", *runs, *extra, timeout=HUNG_S)[0]
 
 
 def test_fig5_quick(tmp_path):

@@ -11,13 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.timeouts import HUNG_S
+
 from .scripts import FIGURES, run_quick
 from .scripts import load as _load
 
 
 def _quick(name: str, tmp_path: Path, *extra: str) -> dict:
     runs = ["--runs", str(tmp_path / "runs")]
-    return run_quick(name, tmp_path / f"{name}.png", *runs, *extra, timeout=120)[0]
+    return run_quick(name, tmp_path / f"{name}.png", *runs, *extra, timeout=HUNG_S)[0]
 
 
 def test_fig2_quick(tmp_path):
@@ -167,7 +169,7 @@ def test_fig2_references():
 def test_redraw_without_data_is_a_one_line_error(name, args, tmp_path):
     argv = [sys.executable, str(FIGURES / f"{name}.py")]
     argv += [a.format(tmp=tmp_path / "none") for a in args]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=HUNG_S)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: no data at "), done.stderr
@@ -183,7 +185,7 @@ def test_a_repeat_below_one_is_refused(name, tmp_path):
         "-o",
         str(tmp_path / "x.png"),
     ]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=HUNG_S)
     assert done.returncode == 2
     assert "--repeat: must be >= 1, got 0" in done.stderr
     assert not (tmp_path / "x.json").exists()

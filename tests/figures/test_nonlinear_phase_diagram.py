@@ -15,6 +15,7 @@ from simulate.scenes.reading import scene_from_dict
 from stability.parameters import Parameters
 from stability.phase_diagram import alpha_beta
 from stability.spectrum import analyse
+from tests.timeouts import HUNG_S
 
 from .scripts import FIGURES, load, run_quick
 
@@ -68,7 +69,7 @@ def index(path):
 def test_quick_map_end_to_end(tmp_path):
     out, runs = tmp_path / "npd.png", tmp_path / "runs"
     data, done = run_quick(
-        "nonlinear_phase_diagram", out, "--runs", str(runs), "--workers", "2", timeout=900
+        "nonlinear_phase_diagram", out, "--runs", str(runs), "--workers", "2", timeout=HUNG_S
     )
     assert data["grid"] == 4 and data["seeds"] == [0, 1] and len(data["points"]) == 16
     assert data["timing"]["runs"] == data["timing"]["runs_this_session"] == 32
@@ -107,7 +108,7 @@ def test_quick_map_end_to_end(tmp_path):
         + ["--runs", str(runs), "--workers", "1"],
         capture_output=True,
         text=True,
-        timeout=900,
+        timeout=HUNG_S,
     )
     assert done.returncode == 0, done.stderr[-2000:]
     data = json.loads(out.with_suffix(".json").read_text())
@@ -128,7 +129,7 @@ def test_quick_map_end_to_end(tmp_path):
         ],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=HUNG_S,
     )
     assert r.returncode == 0, r.stderr
     assert out.with_suffix(".json").read_text() == before
@@ -140,6 +141,6 @@ def test_plot_only_without_data_is_one_line(tmp_path):
         + ["-o", str(tmp_path / "x.png")],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=HUNG_S,
     )
     assert r.returncode == 2 and "no data" in r.stderr and "Traceback" not in r.stderr

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.timeouts import HUNG_S
+
 SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "regularisation.py"
 
 
@@ -21,7 +23,7 @@ def quick(tmp_path_factory):
         [sys.executable, str(SCRIPT), "--quick", "--out", str(out)],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=HUNG_S,
     )
     assert done.returncode == 0, done.stderr[-2000:]
     return out, json.loads((out / "regularisation_quick.json").read_text())

@@ -12,12 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.timeouts import HUNG_S
+
 SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "work_precision.py"
 
 
 def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
     argv = [sys.executable, str(SCRIPT), "--quiet", "-o", str(out), *extra]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=180)
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=HUNG_S)
     assert done.returncode == 0, done.stderr[-2000:]
     return done
 
@@ -83,6 +85,6 @@ def test_plot_only_redraws_the_same_table(quick, tmp_path):
 
 def test_bad_arguments_are_one_line_errors(tmp_path):
     argv = [sys.executable, str(SCRIPT), "--plot-only", "-o", str(tmp_path / "none.png")]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=HUNG_S)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "no data" in done.stderr

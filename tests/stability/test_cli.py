@@ -11,6 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from stability.cli import main
+from tests.timeouts import HUNG_S
 
 REQUIRED_KEYS = {
     "lambda_lin_m",
@@ -45,7 +46,7 @@ def _run(env: dict, *args: str) -> subprocess.CompletedProcess:
         capture_output=True,
         text=True,
         env=env,
-        timeout=120,
+        timeout=HUNG_S,
     )
 
 

@@ -23,6 +23,7 @@ import pytest
 
 from simulate.runs.runner import RunFailed, run
 from simulate.scenes.reading import load_scene
+from tests.timeouts import HUNG_S
 
 GRID = ['numerics.method="fd"', "numerics.n=64", "initial.noise_modes=16"]
 SETS = [*GRID, "run.periods=13"]
@@ -78,7 +79,7 @@ def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
         if b"periods" in seen and b" 0/" not in seen.split(b"\r")[-1]:
             break
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=HUNG_S)
     text = (seen + err).decode(errors="replace")
     assert proc.returncode == 130, text[-500:]
     assert "interrupted at t =" in text and "continue it with" in text

@@ -37,6 +37,7 @@ from simulate.scenes.initial import radius_perturbation
 from simulate.scenes.reading import load_scene
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
+from tests.timeouts import HUNG_S
 
 pytestmark = pytest.mark.hard
 
@@ -61,7 +62,7 @@ def simulate(*args, cwd):
         capture_output=True,
         text=True,
         cwd=cwd,
-        timeout=300,
+        timeout=HUNG_S,
     )
 
 

@@ -29,6 +29,7 @@ from simulate.runs.ensemble import run_ensemble
 from simulate.runs.runner import run
 from simulate.runs.store import EnsembleError, Storage, check_file
 from simulate.scenes.reading import load_scene
+from tests.timeouts import HUNG_S
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux /proc")
 
@@ -37,7 +38,7 @@ FAULTY = HERE / "faulty_disk.py"
 SHORT = ["run.periods=2"]
 
 
-def simulate(*args, cwd, timeout=120):
+def simulate(*args, cwd, timeout=HUNG_S):
     return subprocess.run(
         [sys.executable, "-m", "simulate.commands.main", *args],
         capture_output=True,
@@ -381,7 +382,7 @@ def test_a_dask_worker_killed_mid_batch_has_its_runs_retried(tmp_path):
         assert victim is not None
         time.sleep(0.3)  # well inside its first run
         os.kill(pids[victim], signal.SIGKILL)
-        thread.join(timeout=180)
+        thread.join(timeout=HUNG_S)
         assert pids[victim] not in client.run(os.getpid).values()  # it did die (and restarted)
     assert not thread.is_alive()
     entries = result["entries"]
@@ -397,7 +398,7 @@ def test_a_disk_refusing_writes_is_one_line_and_a_rerun_continues(tmp_path, fail
     args = ["ensemble", "mode", "--seeds", "6", "-o", "out", "--set", "run.periods=2"]
     args += ["--workers", "1", "--members", "1", "--quiet"]
     p = start(args, tmp_path, faults=["--fail-at", str(fail_at)])
-    stdout, err = p.communicate(timeout=120)
+    stdout, err = p.communicate(timeout=HUNG_S)
     assert wait_gone(p.pid) == []
     assert p.returncode == 1 and err.count("\n") == 1 and "Traceback" not in err
     assert "No space left on device" in err and "rerun the same command" in err
