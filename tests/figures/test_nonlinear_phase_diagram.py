@@ -89,13 +89,17 @@ def test_quick_map_end_to_end(tmp_path):
             assert r["scene"]["tube"]["length_m"] == p["length_m"]
     # alpha = -1 is linearly stable at every wavelength: every run decays
     assert all(p["dominant"] == "decayed" for p in data["points"] if p["alpha"] < 0)
-    # a run rerun from its recorded scene (as simulate run would) gives its summary:
-    # finite volumes are the same whatever batch a run was in
+    # a run rerun from its recorded scene (as simulate run would) gives its summary.
+    # Not bitwise: the quick map's 2-seed points share batches with other points
+    # (jobs._chunks), whose cut-off switch then holds for all members, and a
+    # projection that removes nothing is the identity only to round-off (4e-16),
+    # which the error control and 200 periods of an unstable flow amplify
+    # (measured 6.6e-10 relative); far below the run's own error at rtol 1e-5.
     p = next(p for p in data["points"] if p["kind"] == "oscillatory")
     r = p["runs"][1]
     again = run(scene_from_dict(r["scene"], "again")).summary()
     assert again["outcome"] == r["pattern"]
-    assert again["max_abs_eps"] == pytest.approx(r["max_abs_eps"], rel=1e-12)
+    assert again["max_abs_eps"] == pytest.approx(r["max_abs_eps"], rel=1e-6)
 
     # resume: three runs lost from the index; only they run again, the bar counts the map
     idx = index(runs)
