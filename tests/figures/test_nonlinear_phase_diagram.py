@@ -91,10 +91,10 @@ def test_quick_map_end_to_end(tmp_path):
     assert all(p["dominant"] == "decayed" for p in data["points"] if p["alpha"] < 0)
     # a run rerun from its recorded scene (as simulate run would) gives its summary.
     # Not bitwise: the quick map's 2-seed points share batches with other points
-    # (jobs._chunks), whose cut-off switch then holds for all members, and a
-    # projection that removes nothing is the identity only to round-off (4e-16),
-    # which the error control and 200 periods of an unstable flow amplify
-    # (measured 6.6e-10 relative); far below the run's own error at rtol 1e-5.
+    # (jobs._chunks), so a run was integrated by another program (values batched
+    # per member, the batch's cut-off switch) that agrees with the run alone to
+    # round-off, which the error control and 200 periods of an unstable flow
+    # amplify (measured 6.6e-10 relative); far below the run's own error at rtol 1e-5.
     p = next(p for p in data["points"] if p["kind"] == "oscillatory")
     r = p["runs"][1]
     again = run(scene_from_dict(r["scene"], "again")).summary()
