@@ -70,7 +70,7 @@ def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, env=env, start_new_session=True)
     # wait until the progress bar shows that periods are being integrated
     seen = b""
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + HUNG_S
     while time.monotonic() < deadline:
         chunk = os.read(proc.stderr.fileno(), 4096)
         if not chunk:

@@ -18,6 +18,7 @@ from simulate.runs.ensemble import EnsembleError, run_ensemble
 from simulate.runs.runner import run
 from simulate.runs.sweep import parse_vary, run_sweep
 from simulate.scenes.reading import load_scene
+from tests.timeouts import HUNG_S
 
 SHORT = ["run.periods=2"]
 # Fixed steps far beyond the explicit stability limit: fig3 blows up at once.
@@ -127,13 +128,14 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
         start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.monotonic() + 30
+    # wait for the first batch, however long a slow machine takes to compile it
+    deadline = time.monotonic() + HUNG_S
     while time.monotonic() < deadline:  # the index is replaced atomically: always readable
         if (out / "index.json").exists() and index(out)["runs"]:
             break
         time.sleep(0.05)
     os.killpg(p.pid, signal.SIGINT)
-    err = p.communicate(timeout=30)[1]
+    err = p.communicate(timeout=HUNG_S)[1]
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
     stored = {e["run"] for e in index(out)["runs"]}
     assert {"seed-00000", "seed-00001"} <= stored and len(stored) < 6

@@ -293,7 +293,7 @@ def test_the_command_refuses_a_bad_storage_before_anything(tmp_path):
 def test_a_killed_command_leaves_no_worker_behind(tmp_path):
     args = ["ensemble", "fig3", "--seeds", "2", "-o", "out", "--set", "run.periods=400"]
     p = start([*args, "--workers", "1", "--quiet"], tmp_path)
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + HUNG_S  # the wait ends as soon as the worker is up
     while not workers_in_group(p.pid) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert len(workers_in_group(p.pid)) == 1  # the command's one worker
@@ -373,7 +373,7 @@ def test_a_dask_worker_killed_mid_batch_has_its_runs_retried(tmp_path):
 
         thread = threading.Thread(target=ensemble)
         thread.start()
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + HUNG_S
         victim = None
         while victim is None and time.monotonic() < deadline:
             busy = [w for w, tasks in client.processing().items() if tasks]
@@ -436,7 +436,7 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
         skip = rng.randrange(3)  # writes of that kind to let pass first: the index grows
         launched = time.time_ns()
         p = start(args, tmp_path, faults=["--slow", str(slow)])
-        deadline, seen, was = time.monotonic() + 60, 0, False
+        deadline, seen, was = time.monotonic() + HUNG_S, 0, False
         while time.monotonic() < deadline and p.poll() is None:
             if pattern is None:
                 if workers_in_group(p.pid):  # the worker is up
