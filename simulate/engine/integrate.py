@@ -255,11 +255,10 @@ def _chunk(
 
 
 def _compiled(fn, *args, **static):
-    """Call a jitted ``fn``, returning ``(out, seconds spent compiling)``.
-
-    The compilation is timed separately by lowering first: ``lower().compile()``
-    hits the same caches (this process's, then the disk's) as a plain call.
-    """
+    """``fn(*args, **static)`` compiled, and the seconds that took: from this
+    process's programs, the store of exported programs, or traced and compiled
+    (:func:`simulate.engine.exported.compiled`; XLA's disk cache then supplies
+    the machine code)."""
     return exported.compiled(fn, args, static, name=fn.__name__)
 
 
