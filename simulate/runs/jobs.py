@@ -293,8 +293,7 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
         mixed: list[Job] = []
         for _, jobs in ordered:
             if len(jobs) >= MIX_MEMBERS or share > 1:  # a point of its own
-                size = min(MAX_MEMBERS, -(-len(jobs) // share))
-                out += [jobs[i : i + size] for i in range(0, len(jobs), size)]
+                out += _even(jobs, min(MAX_MEMBERS, -(-len(jobs) // share)))
                 continue
             if mixed and len(mixed) + len(jobs) > target:
                 out.append(mixed)
@@ -302,6 +301,24 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
             mixed += jobs
         if mixed:
             out.append(mixed)
+    return out
+
+
+def _even(jobs: list[Job], most: int) -> list[list[Job]]:
+    """``jobs`` cut into the fewest batches of at most ``most``, their sizes
+    differing by one at most.
+
+    Every batch size is a compiled program of its own: 300 seeds in batches of
+    32 were 9 of 32 and one of 12, two programs (each 5-8 s to compile); in 10
+    of 30 they are one.
+    """
+    count = -(-len(jobs) // most)
+    size, extra = divmod(len(jobs), count)
+    out, start = [], 0
+    for i in range(count):
+        stop = start + size + (i < extra)
+        out.append(jobs[start:stop])
+        start = stop
     return out
 
 

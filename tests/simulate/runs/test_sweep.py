@@ -4,6 +4,7 @@ point's seeds, and a progress bar over the whole grid."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -132,6 +133,11 @@ def test_a_points_seeds_are_batched_together_when_points_keep_the_workers_busy()
     # one point on two workers: its seeds split over them (an ensemble's rule)
     one = [j for j in jobs if j.overrides == jobs[0].overrides]
     assert [len(c) for c in _chunks(batch, one, None, 2)] == [4, 4]
+    # a large point in even batches (one compiled shape), none above MAX_MEMBERS
+    many = [dataclasses.replace(one[0], run=f"r{i}", seed=i) for i in range(300)]
+    assert [len(c) for c in _chunks(batch, many, None, 2)] == [30] * 10
+    assert [len(c) for c in _chunks(batch, many[:33], None, 1)] == [17, 16]
+    assert [j for c in _chunks(batch, many, None, 2) for j in c] == many
     # an explicit --members wins (the points ordered by their cost, seeds together)
     assert [len(c) for c in _chunks(batch, jobs, 3, 2)] == [3] * 24
 
