@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import platform
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -90,12 +91,6 @@ class RunResult:
 
     def meta(self) -> dict:
         """The ``meta`` record of the run's file: its scene, seed, status, work, versions."""
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            ours = version("active-tube")
-        except PackageNotFoundError:  # pragma: no cover - running from a checkout
-            ours = "unknown"
         return {
             "scene": self.scene.to_dict(),
             "name": self.scene.name,
@@ -105,7 +100,7 @@ class RunResult:
             "c_is": "local concentration c/c*",
             "work": self.work,
             "versions": {
-                "active-tube": ours,
+                "active-tube": _our_version(),
                 "numpy": np.__version__,
                 "python": platform.python_version(),
             },
@@ -114,7 +109,11 @@ class RunResult:
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` with the arrays and the :meth:`meta` as a JSON string."""
         path = Path(path)
-        np.savez_compressed(
+        # Not compressed: a run's fields are noisy float64, which zlib shrinks by
+        # 7 % at 120 times the time (a Fig 3 run of 100 frames: 0.58 against
+        # 0.63 MB, 39 against 0.3 ms); in a batch of 30 Fig 3 runs of 20 periods
+        # it took 1.7 of the worker's 6.3 s.
+        np.savez(
             path,
             t=self.t,
             z=self.z,
@@ -125,3 +124,15 @@ class RunResult:
             meta=json.dumps(self.meta()),
         )
         return path
+
+
+@cache
+def _our_version() -> str:
+    """The installed version of this package (asked once: 4 ms a call, per run of
+    an ensemble before)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("active-tube")
+    except PackageNotFoundError:  # pragma: no cover - running from a checkout
+        return "unknown"
