@@ -24,7 +24,9 @@ there, Python runs: the progress bar, the frames to the host, an interrupt.
 Every chunk has the same shapes, so a run compiles one program whatever its
 length; the first chunk starts each member with Hairer's first-step estimate
 in the same program.  Observables of the state (the flux, for a run) can be
-saved with every frame by the same program (``observe``).
+computed at every frame (``observe``) by a second, small program that maps it over
+the chunk's saved states: evaluated inside diffrax's save loop it cost 10-17 % of a
+Fig 3 run (fd n = 256), and it made the chunk program larger to compile.
 
 Methods (``[numerics] stepper``), each with its source:
 
@@ -128,8 +130,8 @@ class Integration:
     counts right-hand sides per member from the steps (``stages`` per step, one
     per chunk start, two for the first step's estimate; an implicit method's
     per step, and ``extra["jacobians"]``, one per attempted step).  ``wall_s`` is the
-    integration only, ``compile_s`` the compilation of the two programs (zero
-    when they came from this process's or the disk's cache).
+    integration only, ``compile_s`` the compilation of its programs (the chunk's and
+    ``observe``'s; zero when they came from this process's or the disk's cache).
     """
 
     t: np.ndarray
@@ -174,7 +176,7 @@ def _controller(method: Method, rtol, atol, t_end, dtmin):
     return FieldController(rtol, atol, q=method.q, t_end=t_end, dtmin=dtmin)
 
 
-@jax.jit(static_argnames=("f", "observe", "method", "fixed", "floor", "max_steps", "batched_args"))
+@jax.jit(static_argnames=("f", "method", "fixed", "floor", "max_steps", "batched_args"))
 def _chunk(
     X0,
     t0,
@@ -188,7 +190,6 @@ def _chunk(
     dtmin,
     *,
     f,
-    observe,
     method,
     fixed,
     floor,
@@ -208,11 +209,8 @@ def _chunk(
 
     m = METHODS[method]
 
-    def save(t, y, args):
-        return y if observe is None else (y, observe(t, y, args))
-
     def one(x0, h0, st, t0, t1, ts, dtmin, args):
-        saveat = diffrax.SaveAt(ts=ts, t1=True, fn=save, controller_state=not fixed)
+        saveat = diffrax.SaveAt(ts=ts, t1=True, controller_state=not fixed)
         solver = m.make(fixed, rtol, atol)
         if fixed:
             ctrl, st = diffrax.ConstantStepSize(), None
@@ -240,18 +238,28 @@ def _chunk(
             throw=False,
             controller_state=st,
         )
-        ys, obs = (sol.ys, None) if observe is None else sol.ys
+        ys = sol.ys
         stats = (sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
         new_state = st if fixed else sol.controller_state
-        if obs is not None:  # and at the chunk's start (frame 0 of a run)
-            obs = jax.tree_util.tree_map(
-                lambda o, o0: jnp.concatenate([o0[None], o[:-1]]), obs, observe(t0, x0, args)
-            )
-        return (ys[:-1], obs), ys[-1], sol.ts[-1], sol.result._value, stats, new_state
+        return ys[:-1], ys[-1], sol.ts[-1], sol.result._value, stats, new_state
 
     times = 0 if jnp.ndim(ts) == 2 else None  # per member, or shared
     axes = (0, 0, 0, times, times, times, times, 0 if batched_args else None)
     return jax.vmap(one, in_axes=axes)(X0, dt0, state, t0, t1, ts, dtmin, args)
+
+
+@jax.jit(static_argnames=("observe", "batched_args"))
+def _observe_chunk(X0, t0, ys, ts, args, *, observe, batched_args):
+    """``observe`` at a chunk's start ``(X0, t0)`` and at its saves ``(ys, ts)``
+    for every member: a pytree of leaves ``(M, chunk + 1, ...)``."""
+    frames = jnp.concatenate([X0[:, None], ys], axis=1)
+    t0 = jnp.broadcast_to(t0, (X0.shape[0],)) if jnp.ndim(t0) == 0 else t0
+    times = jnp.concatenate([t0[:, None], jnp.broadcast_to(ts, ys.shape[:2])], axis=1)
+
+    def one(frames, times, args):
+        return jax.vmap(observe, in_axes=(0, 0, None))(times, frames, args)
+
+    return jax.vmap(one, in_axes=(0, 0, 0 if batched_args else None))(frames, times, args)
 
 
 def _compiled(fn, *args, **static):
@@ -377,7 +385,7 @@ def integrate(
         h = np.full(M, -1.0)  # first steps from Hairer's estimate, in the chunk
         state = fresh_state(jnp.asarray(h))
     observed = None
-    chunk_fn = None
+    chunk_fn = observe_fn = None
     i0 = 0
     try:
         while i0 < n_save - 1:
@@ -404,7 +412,6 @@ def integrate(
             )
             static = dict(
                 f=f,
-                observe=observe,
                 method=method,
                 fixed=fixed,
                 floor=radius_floor,
@@ -415,10 +422,20 @@ def integrate(
                 chunk_fn, spent = _compiled(_chunk, *call_args, **static)
                 compile_s += spent
             t_clock = _time.perf_counter()
-            (ys, obs), y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
+            X_start = call_args[0]
+            ys, y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
+            if observe is not None:  # at the chunk's start and its saves
+                obs_args = (X_start, call_args[1], ys, call_args[3], args)
+                if observe_fn is None:
+                    wall += _time.perf_counter() - t_clock
+                    observe_fn, spent = _compiled(
+                        _observe_chunk, *obs_args, observe=observe, batched_args=batched_args
+                    )
+                    compile_s += spent
+                    t_clock = _time.perf_counter()
+                obs = jax.tree_util.tree_map(np.asarray, observe_fn(*obs_args))
             ys, y_end, t_last, result = (np.asarray(a) for a in (ys, y_end, t_last, result))
             if observe is not None:
-                obs = jax.tree_util.tree_map(np.asarray, obs)  # the chunk's start, its saves
                 if observed is None:  # the start of the first chunk is frame 0
                     observed = jax.tree_util.tree_map(lambda o: _frames(o[:, 0], n_save), obs)
                 obs = jax.tree_util.tree_map(lambda o: o[:, 1:], obs)
