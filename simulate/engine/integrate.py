@@ -245,7 +245,17 @@ def _chunk(
 
     times = 0 if jnp.ndim(ts) == 2 else None  # per member, or shared
     axes = (0, 0, 0, times, times, times, times, 0 if batched_args else None)
-    return jax.vmap(one, in_axes=axes)(X0, dt0, state, t0, t1, ts, dtmin, args)
+    operands = (X0, dt0, state, t0, t1, ts, dtmin, args)
+    if X0.shape[0] == 1:
+        # One member: the solve itself, not its vmap.  Batching diffrax's while
+        # loops was half of the tracing (1.3 of 2.9 s) and put a select around
+        # every update of the loop; the result is the same arithmetic.
+        first = [
+            x if axis is None else jax.tree_util.tree_map(lambda a: a[0], x)
+            for x, axis in zip(operands, axes, strict=True)
+        ]
+        return jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], one(*first))
+    return jax.vmap(one, in_axes=axes)(*operands)
 
 
 @jax.jit(static_argnames=("observe", "batched_args"))
@@ -426,7 +436,8 @@ def integrate(
             ys, y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
             if observe is not None:  # at the chunk's start and its saves
                 obs_args = (X_start, call_args[1], ys, call_args[3], args)
-                if observe_fn is None:
+                if observe_fn is None:  # the chunk's time is integration, not compilation
+                    jax.block_until_ready(ys)
                     wall += _time.perf_counter() - t_clock
                     observe_fn, spent = _compiled(
                         _observe_chunk, *obs_args, observe=observe, batched_args=batched_args
