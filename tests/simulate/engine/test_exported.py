@@ -119,6 +119,7 @@ def test_a_second_simulate_run_loads_its_program_without_diffrax(tmp_path):
         out.append((done.stdout.split()[-2:], np.load(path)))
     assert out[0][0] == ["True", "True"]  # the first one traced the program
     assert out[1][0] == ["False", "False"]
-    assert len(list((tmp_path / "cache" / "exported").glob("*.jaxexport"))) == 1
+    stored = sorted(f.name.split("-")[0] for f in (tmp_path / "cache" / "exported").iterdir())
+    assert stored == ["_chunk", "_observe_chunk"]  # the run's two programs, once each
     for key in ("eps", "c", "Q", "t"):
         np.testing.assert_array_equal(out[0][1][key], out[1][1][key])

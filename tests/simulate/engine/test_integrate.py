@@ -124,8 +124,14 @@ def test_batched_and_single_runs_agree(method):
     solver, y0, ts, L = fig3_batch(method, [0, 1, 2], periods=1.0)
     kw = dict(L=L, rtol=1e-5)
     batch = solver.integrate(y0, ts, **kw)
-    singles = np.concatenate([solver.integrate(y0[i : i + 1], ts, **kw).y for i in range(3)])
-    np.testing.assert_array_equal(batch.y, singles)
+    alone = [solver.integrate(y0[i : i + 1], ts, **kw) for i in range(3)]
+    singles = np.concatenate([r.y for r in alone])
+    # A run alone is the solve itself, a batch its vmap: two programs, which round
+    # differently (measured after one period: 5.9e-12 fd, 1.1e-13 spectral, in
+    # A and g of order 1; the deviation is ~0.01), with the same steps.
+    np.testing.assert_allclose(batch.y, singles, rtol=0, atol=1e-10)
+    assert list(batch.steps) == [int(r.steps[0]) for r in alone]
+    assert list(batch.rejected) == [int(r.rejected[0]) for r in alone]
     assert batch.status == ["ok"] * 3
 
 
