@@ -25,8 +25,9 @@ Every chunk has the same shapes, so a run compiles one program whatever its
 length; the first chunk starts each member with Hairer's first-step estimate
 in the same program.  Observables of the state (the flux, for a run) can be
 computed at every frame (``observe``) by a second, small program that maps it over
-the chunk's saved states: evaluated inside diffrax's save loop it cost 10-17 % of a
-Fig 3 run (fd n = 256), and it made the chunk program larger to compile.
+the chunk's saved states: evaluated inside diffrax's save loop it cost about
+10-17 % of a Fig 3 run (fd n = 256; measured under load), and it made the chunk
+program larger to compile (its StableHLO 0.37 MB, 0.27 MB without).
 
 Methods (``[numerics] stepper``), each with its source:
 
@@ -249,7 +250,8 @@ def _chunk(
     if X0.shape[0] == 1:
         # One member: the solve itself, not its vmap.  Batching diffrax's while
         # loops was half of the tracing (1.3 of 2.9 s) and put a select around
-        # every update of the loop; the result is the same arithmetic.
+        # every update of the loop.  The arithmetic is the same but fused
+        # differently: a run alone and in a batch agree to ~1e-11, not bitwise.
         first = [
             x if axis is None else jax.tree_util.tree_map(lambda a: a[0], x)
             for x, axis in zip(operands, axes, strict=True)
