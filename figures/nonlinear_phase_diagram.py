@@ -213,6 +213,8 @@ def shared_overrides(quick: bool) -> list[str]:
     return [
         'numerics.method="fd"',
         f"numerics.n={n}",
+        # the map was computed at the default rtol (fig3.toml has since loosened its own)
+        "numerics.rtol=1e-5",
         "initial.noise=0.01",
         f"initial.noise_modes={min(32, n // 2 - 1)}",
     ]

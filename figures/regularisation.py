@@ -134,6 +134,7 @@ def overrides(job: dict) -> list[str]:
         f"numerics.n={job['n']}",
         f'numerics.regularisation="{job["regularisation"]}"',
         f"numerics.cutoff_fraction={job['cutoff_fraction']}",
+        "numerics.rtol=1e-5",  # the default, over fig3.toml's own (the study's runs)
         f"initial.seed={job['seed']}",
         f"run.periods={job['periods']}",
     ]
