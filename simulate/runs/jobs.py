@@ -245,6 +245,22 @@ def _resume(
 #: no longer falls much, and an interruption would lose more work.
 MAX_MEMBERS = 32
 
+#: The state values (members x fields x nodes) the default ``members`` puts in one
+#: batch: a batch whose stages outgrow the core's cache costs more per run.  The
+#: 300-run Fig 3 ensemble (fd n = 256: 512 values a member, 200 periods, rtol 1e-4,
+#: 2 workers, warm caches) integrated in 40-48 s in batches of 8 and 41 s of 4,
+#: against 60 s in batches of 30 (2026-12-20, `simulate ensemble fig3 --members M`).
+MEMBER_VALUES = 4096
+
+
+def most_members(scene: Scene) -> int:
+    """The largest default batch for runs of ``scene``: the power of two at most
+    :data:`MAX_MEMBERS` whose states hold at most :data:`MEMBER_VALUES` values."""
+    n = scene.numerics.n
+    nodes = n if scene.tube.boundary == "periodic" else n + 1
+    fits = max(1, MEMBER_VALUES // (2 * nodes))
+    return min(MAX_MEMBERS, 1 << (fits.bit_length() - 1))
+
 #: The batch a sweep's points are merged up to when each has fewer seeds: the
 #: cost per member-step falls 2.4 times from 1 to 8 members and little beyond
 #: (fig3, fd n = 128: 571, 238-410, 186-363, 276-306 us at 1, 8, 16, 32
@@ -265,16 +281,18 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
     slowest member, so a point's seeds stay together and whole points are
     merged only up to :data:`MIX_MEMBERS` members, neighbours in the order of
     :func:`_cost` (a point with that many seeds is a batch of its own, split
-    at ``members`` or :data:`MAX_MEMBERS`).  With an explicit ``members`` the
+    at ``members`` or :func:`most_members`).  With an explicit ``members`` the
     ordered jobs are cut into batches of that size.
     """
     groups: dict[str, dict[tuple[str, ...], list[Job]]] = {}  # key -> point -> its jobs
     costs: dict[tuple[str, ...], float] = {}
+    most: dict[tuple[str, ...], int] = {}
     keys: dict[tuple[str, ...], str] = {}  # jobs that differ only in their seed share a key
     for job in pending:
         if job.overrides not in keys:
             scene = scene_from_dict(batch.base, batch.source, overrides=batch.job_overrides(job))
             keys[job.overrides], costs[job.overrides] = shared_key(scene), _cost(scene)
+            most[job.overrides] = most_members(scene)
         groups.setdefault(keys[job.overrides], {}).setdefault(job.overrides, []).append(job)
     # A group is split over the workers only when there are fewer groups than
     # workers: a sweep's many points already keep every worker busy, and a
@@ -291,9 +309,9 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
         # small points merged, but into no fewer batches than workers
         target = max(1, min(MIX_MEMBERS, -(-sum(map(len, group.values())) // max(workers, 1))))
         mixed: list[Job] = []
-        for _, jobs in ordered:
+        for point, jobs in ordered:
             if len(jobs) >= MIX_MEMBERS or share > 1:  # a point of its own
-                out += _even(jobs, min(MAX_MEMBERS, -(-len(jobs) // share)))
+                out += _even(jobs, min(most[point], -(-len(jobs) // share)))
                 continue
             if mixed and len(mixed) + len(jobs) > target:
                 out.append(mixed)

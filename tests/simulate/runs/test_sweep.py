@@ -10,7 +10,8 @@ import json
 import numpy as np
 import pytest
 
-from simulate.runs.jobs import _chunks
+from simulate.runs.jobs import _chunks, most_members
+from simulate.runs.ensemble import ensemble_batch
 from simulate.runs.sweep import run_sweep, sweep_batch
 from simulate.scenes.reading import load_scene
 from tests.simulate.runs.test_ensemble import index, simulate
@@ -140,6 +141,22 @@ def test_a_points_seeds_are_batched_together_when_points_keep_the_workers_busy()
     assert [j for c in _chunks(batch, many, None, 2) for j in c] == many
     # an explicit --members wins (the points ordered by their cost, seeds together)
     assert [len(c) for c in _chunks(batch, jobs, 3, 2)] == [3] * 24
+
+
+@pytest.mark.parametrize(
+    ("sets", "most"),
+    [([], 8), (["numerics.n=128"], 16), (['tube.boundary="closed"'], 4), (["numerics.n=64"], 32)],
+)
+def test_default_batches_hold_at_most_4096_state_values(sets, most):
+    """Fig 3 as shipped (fd, n = 256: 512 values a member) in batches of 8, where 30
+    integrated 1.3-1.5 times slower per run (jobs.MEMBER_VALUES); a closed tube's
+    n + 1 nodes make 514 values, so 4."""
+    scene = load_scene("fig3", [*sets, "initial.noise_modes=16"])
+    assert most_members(scene) == most
+    batch = ensemble_batch("fig3", range(300), [*sets, "initial.noise_modes=16"])
+    sizes = [len(c) for c in _chunks(batch, list(batch.jobs), None, 2)]
+    # the fewest batches of at most `most`, even (jobs._even)
+    assert sum(sizes) == 300 and len(sizes) == -(-300 // most) and max(sizes) - min(sizes) <= 1
 
 
 def test_a_sweeps_small_points_share_batches():
