@@ -13,7 +13,8 @@
    (seeds), per run, against one run alone.
 4. With ``--ensemble``: the 300-run Fig 3 ensemble of 200 periods end to end,
    ``simulate ensemble fig3 --seeds 300 --set run.periods=200 -o DIR --quiet``
-   (the defaults: all cores, batches of 32, ``--store last:10``).
+   (the defaults: all cores, batches of :func:`simulate.runs.jobs.most_members`,
+   ``--store last:10``), twice on one fresh cache: cold, then warm.
 
 Command::
 
@@ -154,11 +155,15 @@ def main(argv=None) -> None:
     batches((1, 8, 32) if args.quick else (1, 8, 32, 128, 300))
     if args.ensemble:
         print("\n4. the 300-run Fig 3 ensemble, 200 periods, the whole command")
+        # twice on one fresh cache: a user's first ensemble compiles its programs
+        # (one per batch size), a later one loads them
         with tempfile.TemporaryDirectory() as tmp:
             cmd = ["simulate", "ensemble", "fig3", "--seeds", "300", "--set", "run.periods=200"]
-            t0 = time.perf_counter()
-            subprocess.run([*cmd, "-o", f"{tmp}/ens", "--quiet"], check=True)
-            print(f"  {time.perf_counter() - t0:.1f} s")
+            env = os.environ | {"ACTIVE_TUBE_CACHE": f"{tmp}/cache"}
+            for label, out in (("cold caches", "ens1"), ("warm caches", "ens2")):
+                t0 = time.perf_counter()
+                subprocess.run([*cmd, "-o", f"{tmp}/{out}", "--quiet"], check=True, env=env)
+                print(f"  {label}: {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":
