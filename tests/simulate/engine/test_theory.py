@@ -146,8 +146,9 @@ def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, a
     """The error control scales with the perturbation: at the scenes' default
     tolerances a mode of amplitude 1e-6 or 1e-9 comes out as the linear solution
     ``exp(J t) X0`` of the discretised system (J, the right-hand side's Jacobian
-    at the uniform state, by autodiff) to 1e-3 after 10 periods (measured:
-    ~5e-5 at rtol 1e-5).  The numpy engine, whose control was relative to
+    at the uniform state, by autodiff) to 1e-3 after 10 periods (measured
+    2026-12-20 at rtol 1e-5: 2.4e-5 for 1e-9, 1.4e-4 for 1e-6, which is the
+    mode's nonlinearity: the same at 3e-5; at 1e-4, 2.6-2.7e-4 for both).  The numpy engine, whose control was relative to
     A = (a/a*)^2 ~ 1, had 64 % (1e-6) and 2000x (1e-9) errors here."""
     sc = load_scene(
         "mode",
