@@ -25,7 +25,9 @@ from simulate.runs.runner import RunFailed, run
 from simulate.scenes.reading import load_scene
 from tests.timeouts import HUNG_S
 
-GRID = ['numerics.method="fd"', "numerics.n=64", "initial.noise_modes=16"]
+# rtol 1e-5, the default, over fig3.toml's 1e-4: the continued run's bound below is
+# set by it (at 1e-4 the restarted step control moves eps(13 T) by 1.4e-3)
+GRID = ['numerics.method="fd"', "numerics.n=64", "initial.noise_modes=16", "numerics.rtol=1e-5"]
 SETS = [*GRID, "run.periods=13"]
 
 
