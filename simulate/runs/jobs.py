@@ -261,6 +261,7 @@ def most_members(scene: Scene) -> int:
     fits = max(1, MEMBER_VALUES // (2 * nodes))
     return min(MAX_MEMBERS, 1 << (fits.bit_length() - 1))
 
+
 #: The batch a sweep's points are merged up to when each has fewer seeds: the
 #: cost per member-step falls 2.4 times from 1 to 8 members and little beyond
 #: (fig3, fd n = 128: 571, 238-410, 186-363, 276-306 us at 1, 8, 16, 32

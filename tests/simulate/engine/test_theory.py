@@ -148,8 +148,9 @@ def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, a
     ``exp(J t) X0`` of the discretised system (J, the right-hand side's Jacobian
     at the uniform state, by autodiff) to 1e-3 after 10 periods (measured
     2026-12-20 at rtol 1e-5: 2.4e-5 for 1e-9, 1.4e-4 for 1e-6, which is the
-    mode's nonlinearity: the same at 3e-5; at 1e-4, 2.6-2.7e-4 for both).  The numpy engine, whose control was relative to
-    A = (a/a*)^2 ~ 1, had 64 % (1e-6) and 2000x (1e-9) errors here."""
+    mode's nonlinearity: the same at 3e-5; at 1e-4, 2.6-2.7e-4 for both).  The
+    numpy engine, whose control was relative to A = (a/a*)^2 ~ 1, had 64 % (1e-6)
+    and 2000x (1e-9) errors here."""
     sc = load_scene(
         "mode",
         [f'numerics.method="{method}"', f"initial.amplitude={amplitude}", "run.periods=10"]

@@ -10,8 +10,8 @@ import json
 import numpy as np
 import pytest
 
-from simulate.runs.jobs import _chunks, most_members
 from simulate.runs.ensemble import ensemble_batch
+from simulate.runs.jobs import _chunks, most_members
 from simulate.runs.sweep import run_sweep, sweep_batch
 from simulate.scenes.reading import load_scene
 from tests.simulate.runs.test_ensemble import index, simulate
