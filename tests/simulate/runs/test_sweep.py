@@ -149,7 +149,7 @@ def test_a_points_seeds_are_batched_together_when_points_keep_the_workers_busy()
 )
 def test_default_batches_hold_at_most_4096_state_values(sets, most):
     """Fig 3 as shipped (fd, n = 256: 512 values a member) in batches of 8, where 30
-    integrated 1.3-1.5 times slower per run (jobs.MEMBER_VALUES); a closed tube's
+    integrated 1.25-1.5 times slower per run (jobs.MEMBER_VALUES); a closed tube's
     n + 1 nodes make 514 values, so 4."""
     scene = load_scene("fig3", [*sets, "initial.noise_modes=16"])
     assert most_members(scene) == most
