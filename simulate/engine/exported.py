@@ -36,7 +36,7 @@ import os
 import pickle
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import cache
 from pathlib import Path
 
@@ -48,8 +48,8 @@ __all__ = ["compiled", "store_dir"]
 
 _PACKAGES = ("simulate", "stability")
 _VERSIONED = ("jax", "jaxlib", "diffrax", "equinox")
-#: The programs this process has compiled, by their file.
-_PROGRAMS: dict[Path, tuple] = {}
+#: The programs this process has compiled, by their file and compile options.
+_PROGRAMS: dict[tuple[Path, tuple], tuple] = {}
 
 
 def store_dir() -> Path | None:
@@ -151,7 +151,30 @@ def _export(fn, leaves, treedef, static, path: Path):
     return exp, out_tree[0]
 
 
-def compiled(fn: Callable, args: tuple, static: dict, *, name: str) -> tuple[Callable, float]:
+def _compile(lowered, options: Mapping[str, object] | None):
+    """``lowered`` compiled with XLA's ``options``, or without those this XLA does not
+    know (it names each in an ``INVALID_ARGUMENT`` error: options come and go
+    between versions)."""
+    options = dict(options or {})
+    while True:
+        try:
+            return lowered.compile(options or None)
+        except jax.errors.JaxRuntimeError as exc:
+            unknown = [k for k in options if f"No such compile option: '{k}'" in str(exc)]
+            if not unknown:
+                raise
+            for k in unknown:
+                del options[k]
+
+
+def compiled(
+    fn: Callable,
+    args: tuple,
+    static: dict,
+    *,
+    name: str,
+    options: Mapping[str, object] | None = None,
+) -> tuple[Callable, float]:
     """``(call, seconds)``: ``fn(*args, **static)`` compiled, and the time it took.
 
     ``call(*args)`` takes arguments of the same structure, shapes and dtypes as
@@ -159,7 +182,8 @@ def compiled(fn: Callable, args: tuple, static: dict, *, name: str) -> tuple[Cal
     when an earlier process exported it under the same key, else ``fn`` is
     traced, exported and stored; without a store (or if exporting fails) it is
     ``jax.jit(fn)`` lowered and compiled as usual.  ``name`` names the program
-    in the key (with ``fn``'s qualified name).
+    in the key (with ``fn``'s qualified name); ``options`` are XLA's compile
+    options (``Lowered.compile``), dropped where this XLA does not know them.
     """
     start = time.perf_counter()
     leaves, treedef = _leaves(args)
@@ -167,13 +191,15 @@ def compiled(fn: Callable, args: tuple, static: dict, *, name: str) -> tuple[Cal
     call = None
     if root is not None and _exportable(fn, static):
         path = root / f"{name}-{_key(name + _describe(fn), leaves, treedef, static)}.jaxexport"
+        # the exported program does not depend on the options, its machine code does
+        mine = (path, tuple(sorted((options or {}).items())))
         try:
-            if path not in _PROGRAMS:  # this process's programs, then the disk's
+            if mine not in _PROGRAMS:  # this process's programs, then the disk's
                 exp, out_tree = (
                     _load(path) if path.exists() else _export(fn, leaves, treedef, static, path)
                 )
-                _PROGRAMS[path] = (jax.jit(exp.call).lower(*leaves).compile(), out_tree)
-            program, out_tree = _PROGRAMS[path]
+                _PROGRAMS[mine] = (_compile(jax.jit(exp.call).lower(*leaves), options), out_tree)
+            program, out_tree = _PROGRAMS[mine]
 
             def call(*call_args):
                 flat, _ = _leaves(call_args)
@@ -183,5 +209,5 @@ def compiled(fn: Callable, args: tuple, static: dict, *, name: str) -> tuple[Cal
             call = None
     if call is None:
         jitted = fn if hasattr(fn, "lower") else jax.jit(fn, static_argnames=tuple(static))
-        call = jitted.lower(*args, **static).compile()
+        call = _compile(jitted.lower(*args, **static), options)
     return call, time.perf_counter() - start

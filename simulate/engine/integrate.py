@@ -274,12 +274,25 @@ def _observe_chunk(X0, t0, ys, ts, args, *, observe, batched_args):
     return jax.vmap(one, in_axes=(0, 0, 0 if batched_args else None))(frames, times, args)
 
 
-def _compiled(fn, *args, **static):
+#: XLA's options for a program that does not batch a solve: the older CPU
+#: emitters (the MLIR fusion emitters are jaxlib 0.10's default).  Measured on
+#: the Fig 3 tube, 2026-12-20: one member (fd n = 256) compiles in 1.7 s against
+#: 3.0 s, spectral n = 128 in 2.0 against 3.6 s, the flux program in 0.3 against
+#: 0.6 s (tests/benchmarks/bench_compile.py), and a run alone is no slower (10
+#: periods, work.wall_s median of 5 in three interleaved rounds: 22.5-24.7
+#: against 22.0-26.6 ms); but a batch of 8 ran up to 45 % slower per run
+#: (20.8-24.5 against 16.9-20.8 ms), so a batch's solve keeps the default.
+UNBATCHED_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+
+
+def _compiled(fn, *args, batched: bool = False, **static):
     """``fn(*args, **static)`` compiled, and the seconds that took: from this
     process's programs, the store of exported programs, or traced and compiled
     (:func:`simulate.engine.exported.compiled`; XLA's disk cache then supplies
-    the machine code)."""
-    return exported.compiled(fn, args, static, name=fn.__name__)
+    the machine code).  ``batched``: the program is a ``vmap`` of solves (it
+    keeps XLA's default emitters, :data:`UNBATCHED_OPTIONS`)."""
+    options = None if batched else UNBATCHED_OPTIONS
+    return exported.compiled(fn, args, static, name=fn.__name__, options=options)
 
 
 def integrate(
@@ -431,7 +444,7 @@ def integrate(
                 batched_args=batched_args,
             )
             if chunk_fn is None:
-                chunk_fn, spent = _compiled(_chunk, *call_args, **static)
+                chunk_fn, spent = _compiled(_chunk, *call_args, batched=M > 1, **static)
                 compile_s += spent
             t_clock = _time.perf_counter()
             X_start = call_args[0]

@@ -38,15 +38,15 @@ def main(argv=None) -> None:
     print(f"code: {code_commit()}")
     rows = []
 
-    def timed(fn, call_args, static, *, name):
+    def timed(fn, call_args, static, *, name, options=None):
         t0 = time.perf_counter()
         lowered = jax.jit(fn, static_argnames=tuple(static)).lower(*call_args, **static)
         t1 = time.perf_counter()
         size = len(lowered.as_text()) / 1e6
         t2 = time.perf_counter()
-        program = lowered.compile()
+        program = exported._compile(lowered, options)  # the engine's options
         t3 = time.perf_counter()
-        rows.append((name, t1 - t0, t3 - t2, size))
+        rows.append((name + ("" if options is None else " (legacy emitters)"), t1 - t0, t3 - t2, size))
         return program, t3 - t0
 
     exported.compiled = timed  # every program through here, timed
@@ -58,7 +58,7 @@ def main(argv=None) -> None:
         run_many(scenes)
         for name, trace, compile_s, size in rows:
             print(
-                f"M = {M:3d}  {name:16s} tracing and lowering {trace:5.2f} s, "
+                f"M = {M:3d}  {name:34s} tracing and lowering {trace:5.2f} s, "
                 f"compile {compile_s:5.2f} s, StableHLO {size:.2f} MB"
             )
     sys.stdout.flush()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from simulate.engine import exported
-from simulate.engine.jaxconfig import jnp
+from simulate.engine.jaxconfig import jax, jnp
 
 
 def _affine(x, a, *, power):
@@ -123,3 +123,25 @@ def test_a_second_simulate_run_loads_its_program_without_diffrax(tmp_path):
     assert stored == ["_chunk", "_observe_chunk"]  # the run's two programs, once each
     for key in ("eps", "c", "Q", "t"):
         np.testing.assert_array_equal(out[0][1][key], out[1][1][key])
+
+
+def test_compile_options_make_their_own_program_from_one_file(store):
+    x, a = np.linspace(0.0, 1.0, 5), np.float64(2.0)
+    plain, _ = exported.compiled(_affine, (x, a), {"power": 3}, name="affine")
+    legacy, _ = exported.compiled(
+        _affine, (x, a), {"power": 3}, name="affine", options={"xla_cpu_use_fusion_emitters": False}
+    )
+    assert len(_files(store)) == 1 and len(exported._PROGRAMS) == 2
+    np.testing.assert_allclose(np.asarray(legacy(x, a)["y"]), np.asarray(plain(x, a)["y"]))
+
+
+def test_an_option_this_xla_does_not_know_is_dropped(store):
+    x, a = np.arange(4.0), np.float64(3.0)
+    options = {"xla_no_such_option_anywhere": True, "xla_cpu_use_fusion_emitters": False}
+    call, _ = exported.compiled(_affine, (x, a), {"power": 1}, name="affine", options=options)
+    np.testing.assert_array_equal(np.asarray(call(x, a)["y"]), 3.0 * x)
+    # and an error that is not an unknown option still raises
+    with pytest.raises(Exception, match="xla_cpu_use_fusion_emitters"):
+        exported._compile(
+            jax.jit(lambda v: v + 1).lower(x), {"xla_cpu_use_fusion_emitters": "not a bool"}
+        )

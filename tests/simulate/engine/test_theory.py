@@ -132,9 +132,10 @@ def test_spectral_converges_exponentially_and_fd_at_second_order():
         return np.fft.rfft(y[0])[:8] / grid.size
 
     ref = final(SpectralGrid(128, rtol=1e-14))
-    spec = [np.abs(final(SpectralGrid(n, rtol=1e-14)) - ref).max() for n in (16, 24, 32)]
-    # exponential: log error falls linearly in n, much faster than any low power
-    assert spec[2] < 1e-3 * spec[0], spec
+    spec = [np.abs(final(SpectralGrid(n, rtol=1e-14)) - ref).max() for n in (16, 32)]
+    # exponential: doubling n cuts the error 1000-fold, an order above 10, much
+    # faster than any low power (one program per n: no third grid)
+    assert spec[1] < 1e-3 * spec[0], spec
     fd = [np.abs(final(FDGrid(n, "periodic")) - ref).max() for n in (32, 64, 128)]
     slopes = -np.diff(np.log(fd)) / np.log(2)
     assert np.all((slopes > 1.8) & (slopes < 2.3)), (fd, slopes)
