@@ -46,7 +46,8 @@ def main(argv=None) -> None:
         t2 = time.perf_counter()
         program = exported._compile(lowered, options)  # the engine's options
         t3 = time.perf_counter()
-        rows.append((name + ("" if options is None else " (legacy emitters)"), t1 - t0, t3 - t2, size))
+        label = name + ("" if options is None else " (legacy emitters)")
+        rows.append((label, t1 - t0, t3 - t2, size))
         return program, t3 - t0
 
     exported.compiled = timed  # every program through here, timed
