@@ -37,12 +37,18 @@ import pickle
 import sys
 import time
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from simulate.engine.jaxconfig import cache_dir, jax
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock, each process makes its own
+    fcntl = None
 
 __all__ = ["compiled", "store_dir"]
 
@@ -151,6 +157,46 @@ def _export(fn, leaves, treedef, static, path: Path):
     return exp, out_tree[0]
 
 
+#: How long a process waits for another that is making the same program, before
+#: it makes the program itself (the other may hang; a dead one frees the lock).
+MAKING_TIMEOUT_S = 120.0
+
+
+@contextmanager
+def _making(path: Path):
+    """Make ``path``'s program alone: a second process asking for a program that is
+    not on disk yet waits while the first exports and compiles it, then loads the
+    file and XLA's cached machine code, instead of compiling it too.
+
+    Two pool workers start an ensemble's first batches together, and two pytest
+    workers often ask for one program: each compiled it at the same time on a
+    core of its own, where one compile has both cores (XLA compiles on two
+    threads: 2.7 s on two cores, 4.0 s on one).  A program already on disk is
+    not locked; without ``fcntl`` (not POSIX) or a writable store, nothing is.
+    """
+    if fcntl is None or path.exists():
+        yield
+        return
+    try:
+        locks = path.parent.parent / "locks"  # beside the store, not in it
+        locks.mkdir(parents=True, exist_ok=True)
+        handle = (locks / f"{path.stem}.lock").open("a")
+    except OSError:
+        yield
+        return
+    deadline = time.monotonic() + MAKING_TIMEOUT_S
+    with handle:
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    break  # go on without the lock
+                time.sleep(0.05)
+        yield  # the lock goes with the file
+
+
 def _compile(lowered, options: Mapping[str, object] | None):
     """``lowered`` compiled with XLA's ``options``, or without those this XLA does not
     know (it names each in an ``INVALID_ARGUMENT`` error: options come and go
@@ -195,10 +241,12 @@ def compiled(
         mine = (path, tuple(sorted((options or {}).items())))
         try:
             if mine not in _PROGRAMS:  # this process's programs, then the disk's
-                exp, out_tree = (
-                    _load(path) if path.exists() else _export(fn, leaves, treedef, static, path)
-                )
-                _PROGRAMS[mine] = (_compile(jax.jit(exp.call).lower(*leaves), options), out_tree)
+                with _making(path):
+                    exp, out_tree = (
+                        _load(path) if path.exists() else _export(fn, leaves, treedef, static, path)
+                    )
+                    lowered = jax.jit(exp.call).lower(*leaves)
+                    _PROGRAMS[mine] = (_compile(lowered, options), out_tree)
             program, out_tree = _PROGRAMS[mine]
 
             def call(*call_args):

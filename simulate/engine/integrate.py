@@ -54,7 +54,7 @@ from __future__ import annotations
 import importlib
 import time as _time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -315,6 +315,10 @@ def integrate(
 ) -> Integration:
     """Integrate ``dX/dt = f(t, X, args)`` for a batch, saving at ``t_save``.
 
+    The batch is integrated as :func:`batch_size` members (the first repeated),
+    so that nearby batch sizes share one compiled program; what is returned is
+    the given members' alone.
+
     Parameters
     ----------
     f
@@ -361,8 +365,11 @@ def integrate(
     """
     X0 = np.asarray(X0, dtype=float)
     t_save = np.asarray(t_save, dtype=float)
-    M = X0.shape[0]
-    validate_members(M, t_save, args, batched_args)
+    given = X0.shape[0]
+    validate_members(given, t_save, args, batched_args)
+    M = batch_size(given)
+    if M > given:
+        X0, t_save, args = _padded(X0, t_save, args, batched_args, M)
     n_save = t_save.shape[-1]
     if t_save.ndim == 2:  # each member's start and end, (M,)
         t_first, t_end = t_save[:, 0].copy(), t_save[:, -1].copy()
@@ -397,7 +404,7 @@ def integrate(
         stop,
     )
     if n_save < 2 or M == 0:
-        return res
+        return _first(res, given)
     rtol_j, atol_j = jnp.asarray(rtol), jnp.asarray(atol)
     dtmin = jnp.asarray(dt_min * np.maximum(1.0, np.abs(t_end)))
     wall = compile_s = 0.0
@@ -522,7 +529,70 @@ def integrate(
     res.nfev = m.rhs_per_step * (steps + rejected) + starts
     if m.implicit:  # one dense Jacobian per attempted step
         res.extra["jacobians"] = steps + rejected
-    return res
+    return _first(res, given)
+
+
+def batch_size(members: int) -> int:
+    r"""The batch ``members`` are integrated as: the least size at least ``members``
+    of the form :math:`2^k` or :math:`3 \cdot 2^k` (1, 2, 3, 4, 6, 8, 12, 16, 24, ...).
+
+    Every batch size is a compiled program of its own (3-8 s to compile a Fig 3
+    batch), so batch sizes that differ by a few share one: an ensemble's
+    batches of 8 and 7 (300 seeds) are one program, and so are a sweep's merged
+    batches of 5 and 6.  The extra members, copies of the first, cost under half
+    as much again (17 in 24: 41 %; 7 in 8: 14 %), against a compile saved.
+    """
+    if members <= 2:
+        return max(members, 0)
+    power = 1 << (members - 1).bit_length()  # the least power of two >= members
+    return 3 * power // 4 if 3 * power // 4 >= members else power
+
+
+def _padded(X0: np.ndarray, t_save: np.ndarray, args, batched_args: bool, M: int):
+    """``X0``, per-member ``t_save`` and batched ``args`` of ``M`` members: the given
+    ones, then copies of the first (which fail or finish as it does)."""
+
+    def pad(a):
+        a = np.asarray(a)
+        return np.concatenate([a, np.repeat(a[:1], M - a.shape[0], axis=0)])
+
+    if t_save.ndim == 2:
+        t_save = pad(t_save)
+    if batched_args:
+        args = jax.tree_util.tree_map(pad, args)
+    return pad(X0), t_save, args
+
+
+def _first(res: Integration, M: int) -> Integration:
+    """``res`` of its first ``M`` members (the batch's padding dropped)."""
+    if res.y.shape[0] == M:
+        return res
+
+    def cut(a):
+        return a[:M]
+
+    return replace(
+        res,
+        t=res.t[:M] if res.t.ndim == 2 else res.t,
+        **{
+            name: cut(getattr(res, name))
+            for name in (
+                "y",
+                "status",
+                "message",
+                "saved",
+                "steps",
+                "rejected",
+                "nfev",
+                "h_min",
+                "h_max",
+                "h_mean",
+                "t_stop",
+                "stop",
+            )
+        },  # fmt: skip
+        extra={key: jax.tree_util.tree_map(cut, value) for key, value in res.extra.items()},
+    )
 
 
 def validate_members(M: int, t_save: np.ndarray, args, batched_args: bool) -> None:

@@ -145,3 +145,37 @@ def test_an_option_this_xla_does_not_know_is_dropped(store):
         exported._compile(
             jax.jit(lambda v: v + 1).lower(x), {"xla_cpu_use_fusion_emitters": "not a bool"}
         )
+
+
+def test_a_program_being_made_is_waited_for_not_made_twice(store, monkeypatch):
+    # flock conflicts between two opens of the lock file, so threads stand in for
+    # the two processes
+    import threading
+    import time
+
+    store.mkdir(parents=True)
+    path = store / "affine-x.jaxexport"
+    order = []
+    with exported._making(path):
+        waiter = threading.Thread(target=lambda: order.append(_enter(path)))
+        waiter.start()
+        time.sleep(0.3)
+        order.append("made")
+        path.write_bytes(b"")  # the program, on disk before the lock goes
+    waiter.join(5)
+    assert order == ["made", "entered"]
+    # one already on disk is not locked; a holder that hangs is waited for only
+    # MAKING_TIMEOUT_S
+    with exported._making(path):
+        assert _enter(path) == "entered"
+    other = store / "other.jaxexport"
+    monkeypatch.setattr(exported, "MAKING_TIMEOUT_S", 0.2)
+    with exported._making(other):
+        start = time.monotonic()
+        assert _enter(other) == "entered" and 0.2 <= time.monotonic() - start < 2
+    assert _files(store) == [path]  # the locks are kept outside the store
+
+
+def _enter(path):
+    with exported._making(path):
+        return "entered"

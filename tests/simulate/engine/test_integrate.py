@@ -27,7 +27,7 @@ import diffrax
 import numpy as np
 import pytest
 
-from simulate.engine.integrate import METHODS, integrate
+from simulate.engine.integrate import METHODS, batch_size, integrate
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.runs.runner import build_solver
 from simulate.scenes.initial import initial_state
@@ -153,13 +153,16 @@ def decay_rhs(t, y, k):
 
 
 def test_members_with_their_own_args_and_save_times_are_the_runs_alone():
-    k = np.array([0.5, 1.0, 2.0])
-    ts = np.stack([np.linspace(0, 1, 11), np.linspace(0, 2, 11), np.linspace(0.5, 1.5, 11)])
-    y0 = np.ones((3, 2, 1))
+    # five members: a batch of six (batch_size), the sixth a copy of the first
+    k = np.array([0.5, 1.0, 2.0, 0.7, 1.3])
+    starts = [(0, 1), (0, 2), (0.5, 1.5), (0.2, 0.9), (1.0, 1.8)]
+    ts = np.stack([np.linspace(a, b, 11) for a, b in starts])
+    y0 = np.ones((5, 2, 1))
     kw = dict(rtol=1e-10, atol=1e-14)
     res = integrate(decay_rhs, y0, ts, k, batched_args=True, **kw)
-    assert res.status == ["ok"] * 3 and res.t.shape == (3, 11)
-    for i in range(3):
+    assert res.status == ["ok"] * 5 and res.t.shape == (5, 11) and res.y.shape[0] == 5
+    assert all(len(a) == 5 for a in (res.steps, res.nfev, res.h_mean, res.stop, res.message))
+    for i in range(5):
         one = integrate(decay_rhs, y0[i : i + 1], ts[i], k[i], **kw)
         # the same steps; the vectorised arithmetic rounds differently (measured 4e-15)
         assert res.steps[i] == one.steps[0] and res.rejected[i] == one.rejected[0]
@@ -167,11 +170,20 @@ def test_members_with_their_own_args_and_save_times_are_the_runs_alone():
         t0 = ts[i, 0]
         exact_i = [np.exp(-k[i] * (ts[i] - t0)), np.exp(np.sin(t0) - np.sin(ts[i]))]
         assert np.abs(res.y[i, :, :, 0] - np.array(exact_i).T).max() < 1e-9
-    assert len(set(res.steps)) == 3  # the members took their own steps
+    assert len(set(res.steps)) == 5  # the members took their own steps
     # fixed steps from each member's own start (t0 + j dt)
     fixed = integrate(decay_rhs, y0, ts, k, batched_args=True, dt=0.03)
-    for i in range(3):
+    for i in range(5):
         assert fixed.steps[i] == integrate(decay_rhs, y0[i : i + 1], ts[i], k[i], dt=0.03).steps[0]
+
+
+def test_batch_sizes_are_powers_of_two_or_three_times_one():
+    sizes = [batch_size(m) for m in range(1, 26)]
+    assert sizes[:9] == [1, 2, 3, 4, 6, 6, 8, 8, 12]
+    assert batch_size(300) == 384 and batch_size(0) == 0
+    for m, size in enumerate(sizes, start=1):
+        assert m <= size < 1.5 * m  # under half more members (17 in 24: 41 %)
+        assert size & (size - 1) == 0 or (size % 3 == 0 and (size // 3) & (size // 3 - 1) == 0)
 
 
 def test_per_member_arguments_need_a_row_per_member():
