@@ -43,12 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from simulate import filelock
 from simulate.engine.jaxconfig import cache_dir, jax
-
-try:
-    import fcntl
-except ImportError:  # not POSIX: no lock, each process makes its own
-    fcntl = None
 
 __all__ = ["compiled", "store_dir"]
 
@@ -174,7 +170,7 @@ def _making(path: Path):
     threads: 2.7 s on two cores, 4.0 s on one).  A program already on disk is
     not locked; without ``fcntl`` (not POSIX) or a writable store, nothing is.
     """
-    if fcntl is None or path.exists():
+    if not filelock.available() or path.exists():
         yield
         return
     try:
@@ -184,16 +180,8 @@ def _making(path: Path):
     except OSError:
         yield
         return
-    deadline = time.monotonic() + MAKING_TIMEOUT_S
     with handle:
-        while True:
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except BlockingIOError:
-                if time.monotonic() > deadline:
-                    break  # go on without the lock
-                time.sleep(0.05)
+        filelock.lock_by(handle, time.monotonic() + MAKING_TIMEOUT_S)  # or go on without
         yield  # the lock goes with the file
 
 

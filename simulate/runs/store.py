@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from simulate import filelock
 from simulate.scenes.reading import Scene
 
 __all__ = [
@@ -312,27 +313,19 @@ def exclusive(out: Path, *, wait_s: float | None = None) -> Iterator[None]:
     EnsembleError
         If another process holds the lock for longer than ``wait_s``.
     """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock
+    if not filelock.available():  # pragma: no cover - not POSIX: no lock
         yield
         return
     path = out / LOCK
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         deadline = time.monotonic() + (LOCK_WAIT_S if wait_s is None else wait_s)
-        while True:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except BlockingIOError:
-                if time.monotonic() > deadline:
-                    holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "?"
-                    raise EnsembleError(
-                        f"{out} is being written by another command (pid {holder}); "
-                        "wait for it to end or use another -o DIR"
-                    ) from None
-                time.sleep(0.1)
+        if not filelock.lock_by(fd, deadline, poll_s=0.1):
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "?"
+            raise EnsembleError(
+                f"{out} is being written by another command (pid {holder}); "
+                "wait for it to end or use another -o DIR"
+            )
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
         yield
