@@ -574,25 +574,15 @@ def _first(res: Integration, M: int) -> Integration:
     return replace(
         res,
         t=res.t[:M] if res.t.ndim == 2 else res.t,
-        **{
-            name: cut(getattr(res, name))
-            for name in (
-                "y",
-                "status",
-                "message",
-                "saved",
-                "steps",
-                "rejected",
-                "nfev",
-                "h_min",
-                "h_max",
-                "h_mean",
-                "t_stop",
-                "stop",
-            )
-        },  # fmt: skip
+        **{name: cut(getattr(res, name)) for name in _PER_MEMBER},
         extra={key: jax.tree_util.tree_map(cut, value) for key, value in res.extra.items()},
     )
+
+
+#: The fields of :class:`Integration` with a row per member (``t`` has one only
+#: when each member has its own save times).
+_PER_MEMBER = ("y", "status", "message", "saved", "steps", "rejected", "nfev",
+               "h_min", "h_max", "h_mean", "t_stop", "stop")  # fmt: skip
 
 
 def validate_members(M: int, t_save: np.ndarray, args, batched_args: bool) -> None:

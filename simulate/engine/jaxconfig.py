@@ -27,9 +27,7 @@ os.environ.setdefault("EQX_ON_ERROR", "nan")
 if os.environ.get("ACTIVE_TUBE_THREADS") == "1":
     flags = os.environ.get("XLA_FLAGS", "")
     if "multi_thread_eigen" not in flags:
-        os.environ["XLA_FLAGS"] = (
-            flags + " --xla_cpu_multi_thread_eigen=false"
-        ).strip()
+        os.environ["XLA_FLAGS"] = (flags + " --xla_cpu_multi_thread_eigen=false").strip()
 
 import jax  # noqa: E402
 
