@@ -6,7 +6,7 @@ its :class:`Job`\ s, each a set of further overrides and a seed.
 directory, in local processes or on a dask.distributed cluster, and stores
 each result as it arrives (:mod:`simulate.runs.store`).
 
-Jobs whose scenes have the same :func:`~simulate.runs.runner.shared_key` (an
+Jobs whose scenes have the same :func:`~simulate.runs.sharing.shared_key` (an
 ensemble's seeds; a sweep's points, which differ in traced values only) can be
 integrated together, ``members`` at a time, as one array
 (:func:`simulate.runs.runner.run_many`): the runs are the same to within the
@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from simulate.runs import pool
-from simulate.runs.runner import shared_key
+from simulate.runs.sharing import shared_key
 from simulate.runs.store import (
     INDEX,
     EnsembleError,
@@ -140,7 +140,7 @@ def run_batch(
         Address of a dask.distributed scheduler to run on instead.
     members
         Runs integrated together as one array (jobs with the same
-        :func:`~simulate.runs.runner.shared_key`, ordered by :func:`_cost`);
+        :func:`~simulate.runs.sharing.shared_key`, ordered by :func:`_cost`);
         default: a point's runs spread evenly over the workers when there are
         fewer points than workers (an ensemble), else each point whole, at most
         :data:`MAX_MEMBERS` per batch, and points of fewer runs merged up to
@@ -276,7 +276,7 @@ def _chunks(batch: Batch, pending: list[Job], members: int | None, workers: int)
     """``pending`` in groups that can be integrated together, ``members`` at most each.
 
     Jobs can go together when their scenes have the same
-    :func:`~simulate.runs.runner.shared_key`: a sweep's points may share a
+    :func:`~simulate.runs.sharing.shared_key`: a sweep's points may share a
     batch (their parameters, lengths and run lengths are traced values), not
     only a point's seeds.  Under ``vmap`` a batch takes as many steps as its
     slowest member, so a point's seeds stay together and whole points are

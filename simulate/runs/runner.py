@@ -34,6 +34,7 @@ from simulate.engine.integrate import integrate
 from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
 from simulate.runs.result import RunResult
+from simulate.runs.sharing import save_times, shared_key
 from simulate.runs.solver import SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
 
@@ -60,46 +61,6 @@ class RunFailed(RuntimeError):
 #: A radius below this fraction of a* counts as zero: the error control would
 #: otherwise shrink the step towards the singularity until it gives up.
 RADIUS_FLOOR = 1e-3
-
-
-def shared_key(scene) -> str:
-    """What the members of one batch share: scenes with equal keys can be run
-    together by :func:`run_many`.
-
-    Static (in the key: it selects the compiled program, or the batch's one
-    schedule): the grid's method and ``n``, the boundary, the effects, the
-    coupling, the model's laws and constants, the stepper, ``rtol``/``atol`` or
-    ``dt_s``, the regularisation's kind, the presence of ``[flow]``, the number
-    of frames, and a growing tube's whole tube, growth and run (its grid doubles
-    at the same times for every member).
-
-    Traced (not in the key: each member has its own value in the same
-    program): ``[initial]`` (seeds, noise, modes, a saved state), and without
-    growth ``[parameters]``, ``tube.length_m``, ``run.t_end_s`` and
-    ``run.save_every_s`` (the frame count being equal), ``numerics.cutoff_fraction``
-    (the cut-off wavenumber is traced; the finite-volume grid's static
-    ``cutoff`` switch is then on for the batch when any member's cut removes a
-    mode) and the ``[flow]`` values.
-    """
-    data = scene.to_dict()
-    data.pop("initial", None)
-    if scene.growth is None:
-        data.pop("parameters")
-        data["tube"].pop("length_m")
-        data.pop("flow", None)
-        data["flow"] = scene.flow is not None
-        data["run"] = {"frames": len(save_times(scene))}
-        data["numerics"].pop("cutoff_fraction")
-    return json.dumps(data, sort_keys=True, default=str)
-
-
-def save_times(scene) -> np.ndarray:
-    """The times a run of ``scene`` saves at: every ``save_every_s`` from 0, and
-    ``t_end_s`` (the last interval clipped)."""
-    r = scene.run
-    t = np.arange(0.0, r.t_end_s + 0.5 * r.save_every_s, r.save_every_s)
-    t[-1] = min(t[-1], r.t_end_s)
-    return t
 
 
 def _differences(a, b, prefix: str = "") -> list[str]:

@@ -14,11 +14,27 @@ import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from simulate.runs.runner import RunFailed, run, run_many
 from simulate.runs.store import Storage, one_line, plain
 from simulate.scenes.reading import scene_from_dict
 
 __all__ = ["execute", "failure"]
+
+
+# The engine is imported on a worker's first run, not with this module: the
+# command that sends ``execute`` to its workers imports it too, and has no use
+# for JAX (0.5 s of its start; see simulate.runs.sharing).
+def run(scene, **kwargs):
+    """:func:`simulate.runs.runner.run`."""
+    from simulate.runs import runner
+
+    return runner.run(scene, **kwargs)
+
+
+def run_many(scenes, **kwargs):
+    """:func:`simulate.runs.runner.run_many`."""
+    from simulate.runs import runner
+
+    return runner.run_many(scenes, **kwargs)
 
 
 def execute(
@@ -31,6 +47,8 @@ def execute(
     text.  If the batch as a whole raises (before or while integrating), its
     runs are made one at a time, so each error lands on its own run.
     """
+    from simulate.runs.runner import RunFailed
+
     if len(overrides) > 1:
         start = time.perf_counter()
         try:
