@@ -44,7 +44,8 @@ Command
 
 Runtime
     Full: ``total_wall_s`` in the JSON (a few minutes on the shared 2-core
-    machine); ``--quick``: about 10 s.
+    machine); ``--quick``: about 35 s from empty caches (compiling its nine
+    programs is most of it), 5 s with the programs on disk.
 """
 
 from __future__ import annotations
@@ -77,8 +78,10 @@ def protocol(quick: bool) -> dict:
             "repeat": 1,
             "periods": 1,
             "n": {
-                ("spectral", "cutoff", "dopri5"): [32, 64, 128],
-                ("fd", "cutoff", "dopri5"): [32, 64, 128],
+                # two grids per sweep (n = 32 was a third: two more programs to
+                # compile, 7 of the quick run's ~55 s, and below 32 points per λ_lin)
+                ("spectral", "cutoff", "dopri5"): [64, 128],
+                ("fd", "cutoff", "dopri5"): [64, 128],
                 ("fd", "resolve", "dopri5"): [128, 512],
                 ("fd", "resolve", "kvaerno5"): [64],
             },

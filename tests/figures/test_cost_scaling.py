@@ -9,6 +9,9 @@ import pytest
 
 from .scripts import load, run_quick
 
+# one worker runs this module: its module fixture (the whole script) then runs once
+pytestmark = pytest.mark.xdist_group("cost_scaling")
+
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
@@ -22,7 +25,7 @@ def _load():
 
 
 def test_all_points_ran(quick):
-    assert len(quick["records"]) == 2 * (3 + 3 + 2 + 1) + 2 * (2 + 2)  # + kvaerno5 at 64
+    assert len(quick["records"]) == 2 * (2 + 2 + 2 + 1) + 2 * (2 + 2)  # + kvaerno5 at 64
     assert all(r["status"] == "ok" and r["wall_per_rhs_s"] > 0 for r in quick["records"])
     assert {f["sweep"] for f in quick["fits"]} == {"n", "length"}
 
