@@ -14,8 +14,12 @@ imports it (its command must not pay for JAX).
 * The compilation cache lives in ``$ACTIVE_TUBE_CACHE/xla`` (default
   ``~/.cache/active-tube/xla``), so a second process compiling the same
   program loads it instead; ``ACTIVE_TUBE_XLA_CACHE=off`` switches it off.
-* ``ACTIVE_TUBE_THREADS=1`` keeps XLA to one thread, for worker processes
-  that share the cores with others (set before the worker imports JAX).
+* ``ACTIVE_TUBE_THREADS=1`` keeps XLA's Eigen ops to one thread
+  (``--xla_cpu_multi_thread_eigen=false``), for processes that share the cores
+  with others.  Off by default, also in pool workers: two workers without it
+  ran an ensemble as fast as with it (the engine's programs are LAPACK, FFT and
+  fused loops), and the flag is part of XLA's cache key, so a process with it
+  cannot load the machine code one without it compiled.
 """
 
 from __future__ import annotations

@@ -129,9 +129,12 @@ class _Pool:
         # spawn, not fork: the engine's JAX runs threads, and a forked child of a
         # process with threads can deadlock (it did: the ensemble tests hung).  The
         # worker's parent is still this process (under forkserver it would not be).
-        # One XLA thread per worker: the workers share the cores (read by
-        # simulate.engine.jaxconfig when the worker imports the engine).
-        os.environ.setdefault("ACTIVE_TUBE_THREADS", "1")
+        # XLA's threads are left as they are (ACTIVE_TUBE_THREADS unset): one
+        # thread per worker measured the same on two cores (60 Fig 3 seeds of 200
+        # periods, two workers: 17.7 and 17.7 s against 17.1 and 18.3 s; spectral
+        # 27.4 and 30.0 s against 30.2 and 28.8 s), and the flag it sets is part
+        # of XLA's cache key, so each program the command or a test compiled was
+        # compiled again in the workers (2.9 s, not a 0.3 s load).
         ctx = multiprocessing.get_context("spawn")
         # per worker: its pid and the task it runs (-1: none), in shared memory,
         # which a dying worker cannot leave half written or block on

@@ -80,7 +80,6 @@ def sweep_case(case: str) -> dict:
     else:
         from distributed import LocalCluster
 
-        os.environ["ACTIVE_TUBE_THREADS"] = "1"  # the workers share the cores
         cluster = LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
         )
