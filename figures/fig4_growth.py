@@ -113,7 +113,11 @@ def protocol(quick: bool, *, seeds: int | None = None) -> dict:
             "rate": 0.2,
             "tail": 5,
             "periodic": [0.6, 1.0],
-            "seeds": 2,
+            # one seed: a length's seeds, the study's base run (it joins the
+            # 0.6 lambda_lin seeds) and the study's runs are then batches of two
+            # on every grid, not of two and three (two batched programs fewer
+            # to compile, ~20 of the quick run's ~55 s)
+            "seeds": 1,
             "noise": NOISE,
             "closed": [0.6, 1.0],
             "closed_seeds": [0],
@@ -121,7 +125,7 @@ def protocol(quick: bool, *, seeds: int | None = None) -> dict:
             "rate_final": 1.2,
             "rate_tail": 2,
             "study": STUDY | {"start": 0.6, "final": 1.0, "tail": 2, "n": 16,
-                              "noise_modes": 4, "amplitudes": [1e-3], "seeds": 2},
+                              "noise_modes": 4, "amplitudes": [1e-3], "seeds": 1},
         }  # fmt: skip
     else:
         proto = {
@@ -321,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         quick="short runs, fast growth",
         runs="run cache (runs/fig4[_quick])",
         workers=True,
-        seeds=f"seeds per periodic length and per noise amplitude ({SEEDS}; quick: 2)",
+        seeds=f"seeds per periodic length and per noise amplitude ({SEEDS}; quick: 1)",
     )
     parser.add_argument("--only", choices=("fig4", "rate", "noise"), help="run one part only")
     args = parser.parse_args(argv)
