@@ -13,20 +13,22 @@ finite while :math:`\operatorname{tr}M\to-\infty`).
 from __future__ import annotations
 
 import hashlib
+import json
 import math
+import os
 from dataclasses import asdict, dataclass
 from functools import cache
 
 import numpy as np
 import sympy as sp
 
-from .cache import cached_expressions
+from .cache import _source_hash, cache_dir, cached_expressions
 from .closed_forms import derive, printed
 from .linear import k, linearise, x
 from .model import SYMBOLS, Model
 from .parameters import Parameters
 
-__all__ = ["Spectrum", "analyse", "eigenvalues", "model_functions"]
+__all__ = ["Spectrum", "analyse", "analyse_stored", "eigenvalues", "model_functions"]
 
 _GRID = np.logspace(-4, 4, 4001)  # k a*
 #: The paper's model with the local coupling (frozen, so safe as a default).
@@ -149,6 +151,47 @@ class Spectrum:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def analyse_stored(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum:
+    """:func:`analyse`, its numbers kept in ``$ACTIVE_TUBE_CACHE/spectra``.
+
+    Every process that builds a scene analyses its parameters: each ``simulate``
+    command and each pool worker.  The first analysis of a process imports
+    ``scipy.optimize`` and lambdifies the model (0.5 s of a 2.6 s ``simulate run``);
+    a later process with the same parameters and model reads the numbers instead.
+    The key holds the model (:func:`cache_key`), every parameter's value, the
+    analysing code (``stability``'s sources) and numpy's and scipy's versions, so
+    an entry never outlives what computed it.  A missing, corrupt or unwritable
+    entry is computed afresh.  (Not :func:`analyse` itself: the phase diagram
+    analyses thousands of parameter sets once each.)
+    """
+    import scipy  # the package only (its submodules load lazily): for the version
+
+    values = sorted(params.as_dict().items())
+    text = json.dumps([cache_key(model), values, _source_hash(), np.__version__, scipy.__version__])
+    path = cache_dir() / "spectra" / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.json"
+    try:
+        return _spectrum_from(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError):
+        pass
+    spectrum = analyse(params, model)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(spectrum.as_dict()))  # floats as repr: read back exactly
+        tmp.replace(path)
+    except OSError:
+        pass
+    return spectrum
+
+
+def _spectrum_from(data: dict) -> Spectrum:
+    """A :class:`Spectrum` from its ``as_dict`` read back from JSON (lists to tuples)."""
+    band = data["stationary_band_m"]
+    data["stationary_band_m"] = None if band is None else tuple(band)
+    data["stationary_bands_m"] = tuple(tuple(b) for b in data["stationary_bands_m"])
+    return Spectrum(**data)
 
 
 def _finite_or_none(value) -> float | None:

@@ -36,7 +36,8 @@ from simulate.scenes.reading import (
 from stability.laws import LawError
 from stability.model import COUPLINGS, EFFECTS, Model, model_from_table
 from stability.parameters import ParameterError, Parameters
-from stability.spectrum import Spectrum, analyse
+from stability.spectrum import Spectrum
+from stability.spectrum import analyse_stored as analyse  # a scene's numbers, kept on disk
 
 __all__ = ["build"]
 

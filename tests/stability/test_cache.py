@@ -1,9 +1,11 @@
-"""The shipped pre-derived expressions are those a fresh derivation gives."""
+"""The shipped pre-derived expressions are those a fresh derivation gives; a stored
+analysis (`analyse_stored`) is the analysis, read back exactly."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import sympy as sp
 
 from stability import cache
@@ -37,3 +39,31 @@ def test_a_corrupt_user_cache_is_ignored(tmp_path, monkeypatch):
     assert out == {"a": 3} and calls == [1]
     again = cache.cached_expressions(key, lambda: calls.append(1) or {"a": sp.Integer(4)})
     assert again == {"a": 3} and calls == [1]  # the rewritten entry is read back
+
+
+def test_a_stored_analysis_is_the_analysis_and_is_read_back(tmp_path, monkeypatch, rng):
+    from stability import spectrum
+    from stability.parameters import Parameters
+
+    monkeypatch.setenv("ACTIVE_TUBE_CACHE", str(tmp_path))
+    cases = [(Parameters(), Model())]  # oscillatory, with a stationary short-wave band
+    for _ in range(3):  # around the paper's point: every kind of spectrum the scenes meet
+        scale = np.exp(rng.uniform(-0.7, 0.7, 3))
+        p = Parameters(eps_sigma=0.0125 * scale[0], eps_c=0.02 * scale[1], D=1e-9 * scale[2])
+        cases.append((p, Model(coupling=str(rng.choice(COUPLINGS)))))
+    fresh = [spectrum.analyse(p, m) for p, m in cases]
+    stored = [spectrum.analyse_stored(p, m) for p, m in cases]  # computed, then written
+    assert stored == fresh  # every field, exactly
+    assert len(list((tmp_path / "spectra").glob("*.json"))) == len(cases)
+
+    def refuse(*args):
+        raise AssertionError("analysed again")
+
+    monkeypatch.setattr(spectrum, "analyse", refuse)
+    assert [spectrum.analyse_stored(p, m) for p, m in cases] == fresh  # read back exactly
+    # a corrupt entry is computed afresh (and rewritten)
+    monkeypatch.undo()
+    monkeypatch.setenv("ACTIVE_TUBE_CACHE", str(tmp_path))
+    for entry in (tmp_path / "spectra").glob("*.json"):
+        entry.write_text('{"alpha": ')
+    assert [spectrum.analyse_stored(p, m) for p, m in cases] == fresh
