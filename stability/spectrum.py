@@ -173,7 +173,7 @@ def analyse_stored(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum
     path = cache_dir() / "spectra" / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.json"
     try:
         return _spectrum_from(json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError):
+    except (OSError, ValueError, TypeError, KeyError):  # missing, corrupt or truncated
         pass
     spectrum = analyse(params, model)
     try:

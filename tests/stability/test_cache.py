@@ -64,6 +64,6 @@ def test_a_stored_analysis_is_the_analysis_and_is_read_back(tmp_path, monkeypatc
     # a corrupt entry is computed afresh (and rewritten)
     monkeypatch.undo()
     monkeypatch.setenv("ACTIVE_TUBE_CACHE", str(tmp_path))
-    for entry in (tmp_path / "spectra").glob("*.json"):
-        entry.write_text('{"alpha": ')
+    for i, entry in enumerate(sorted((tmp_path / "spectra").glob("*.json"))):
+        entry.write_text(('{"alpha": ', "{}", "[1, 2]")[i % 3])  # cut short, or valid but wrong
     assert [spectrum.analyse_stored(p, m) for p, m in cases] == fresh
