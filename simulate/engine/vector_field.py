@@ -54,13 +54,15 @@ class Problem:
     :class:`stability.laws.Laws`: a variant is a new program).  Traced (new values reuse it): the
     parameters, the length law :math:`L(t)=\\min(L_0+vt,L_f)`, the inflow
     :math:`q(0,t)=q_{net}+q_{osc}\\cos\\omega t` (volume flux per reference
-    area, m/s; used by ``flow`` ends only) and the grid's ``k_cut``.
+    area, m/s; used by ``flow`` ends only) and the grid's ``k_cut``.  ``rate=None``
+    (a tube of fixed length ``L0``, an empty pytree leaf, so a structural choice)
+    is a different program from any traced rate, also 0.
     """
 
     grid: SpectralGrid | FDGrid
     params: Values
     L0: float
-    rate: float = 0.0
+    rate: float | None = None
     L_final: float = float("inf")
     q_net: float = 0.0
     q_osc: float = 0.0
@@ -70,6 +72,11 @@ class Problem:
     laws: Laws = PAPER_LAWS
 
     def length(self, t):
+        if self.rate is None:
+            # A tube of fixed length: L does not depend on t, so XLA computes it and
+            # what follows from it (dz, the cut-off's mask) once per chunk, outside
+            # the time loop, not once per right-hand side (three scalar kernels).
+            return self.L0
         return jnp.minimum(self.L0 + self.rate * t, self.L_final)
 
     def inflow(self, t):
@@ -92,7 +99,9 @@ def _fields(X):
     """``(u, eps, v, A, bad)`` of a deviation ``X`` of shape ``(2, N)``, with a bad
     state replaced by the uniform one (so the arithmetic stays finite)."""
     u, v = X[0], X[1]
-    bad = ~(jnp.min(u) > -1.0) | ~jnp.isfinite(jnp.sum(v))
+    # One reduction, not two (each is two kernels on the CPU): the least u, NaN
+    # where v is not finite, so a NaN or an A <= 0 anywhere makes it fail "> -1".
+    bad = ~(jnp.min(jnp.where(jnp.isfinite(v), u, jnp.nan)) > -1.0)
     u = jnp.where(bad, 0.0, u)
     v = jnp.where(bad, 0.0, v)
     A = 1.0 + u

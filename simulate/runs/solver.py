@@ -62,7 +62,7 @@ def k_cut(scene) -> float:
 @jax.jit
 def _batched_tendencies(problem, t, X, L):
     def one(ti, xi, li):
-        return tendencies(ti, xi, replace(problem, L0=li, rate=0.0, L_final=jnp.inf))
+        return tendencies(ti, xi, replace(problem, L0=li, rate=None))
 
     return jax.vmap(one)(t, X, L)
 
@@ -71,7 +71,7 @@ def _batched_tendencies(problem, t, X, L):
 def _batched_flux(problem, t, X, L):
     def one(ti, xi, li):
         _, q, q_left, its = stress_and_flux(
-            replace(problem, L0=li, rate=0.0, L_final=jnp.inf), ti, xi
+            replace(problem, L0=li, rate=None), ti, xi
         )
         return q, (jnp.zeros(()) if q_left is None else q_left), its
 
@@ -118,7 +118,7 @@ class Solver:
         :func:`simulate.engine.integrate.integrate`.  The saved ``y`` are absolute."""
         problem = self.problem
         if L is not None:
-            problem = replace(problem, L0=float(L), rate=0.0, L_final=math.inf)
+            problem = replace(problem, L0=float(L), rate=None)
         res = integrate(tendencies, np.asarray(y0, dtype=float) - 1.0, t_save, problem, **options)
         res.y = res.y + 1.0
         res.stop = res.stop + 1.0
@@ -128,7 +128,7 @@ class Solver:
         """The Jacobian ``d(dy/dt)/dy`` at the absolute state ``y`` ``(2, N)``, shape
         ``(2N, 2N)`` (rows and columns ``A_0..A_{N-1}, g_0..g_{N-1}``), by forward-mode
         automatic differentiation of the compiled right-hand side."""
-        problem = replace(self.problem, L0=float(L), rate=0.0, L_final=math.inf)
+        problem = replace(self.problem, L0=float(L), rate=None)
         X = jnp.asarray(np.asarray(y, dtype=float) - 1.0)
         J = _jacobian(problem, jnp.asarray(float(t)), X)
         return np.asarray(J).reshape(X.size, X.size)
@@ -159,7 +159,7 @@ def solver_for(
     """A :class:`Solver` for ``grid`` and a model, without a scene; ``problem``
     sets the length law or the inflow (:class:`~simulate.engine.vector_field.Problem`)."""
     effects = validate_effects(effects)
-    defaults = dict(L0=1.0, rate=0.0, L_final=math.inf, q_net=0.0, q_osc=0.0, omega=0.0)
+    defaults = dict(L0=1.0, rate=None, q_net=0.0, q_osc=0.0, omega=0.0)
     return Solver(
         assemble(params, effects, coupling, laws=laws),
         grid,
@@ -190,7 +190,7 @@ def build_solver(
         scene.coupling,
         laws=scene.laws,
         L0=tube.length_m,
-        rate=growth.rate_m_per_s if growth is not None else 0.0,
+        rate=growth.rate_m_per_s if growth is not None else None,
         L_final=growth.final_length_m if growth is not None else math.inf,
         q_net=flow.J_net / area if flow is not None else 0.0,
         q_osc=flow.J_osc / area if flow is not None else 0.0,
