@@ -213,6 +213,7 @@ def _chunk(
     def one(x0, h0, st, t0, t1, ts, dtmin, args):
         saveat = diffrax.SaveAt(ts=ts, t1=True, controller_state=not fixed)
         solver = m.make(fixed, rtol, atol)
+        held = st  # fixed steps: the placeholder goes back out as it came in
         if fixed:
             ctrl, st = diffrax.ConstantStepSize(), None
         else:
@@ -241,7 +242,10 @@ def _chunk(
         )
         ys = sol.ys
         stats = (sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
-        new_state = st if fixed else sol.controller_state
+        # The same pytree as came in: a ``None`` here (ConstantStepSize keeps no
+        # state) gave the next chunk's call a leaf fewer, which an exported
+        # program, fixed to its first call's structure, refused.
+        new_state = held if fixed else sol.controller_state
         return ys[:-1], ys[-1], sol.ts[-1], sol.result._value, stats, new_state
 
     times = 0 if jnp.ndim(ts) == 2 else None  # per member, or shared
@@ -419,14 +423,27 @@ def integrate(
     observed = None
     chunk_fn = observe_fn = None
     i0 = 0
+    t_grid = t_first  # fixed steps: the time the state X is at
     try:
         while i0 < n_save - 1:
             i1 = min(i0 + chunk, n_save - 1)
+            if fixed:  # chunks end on the step grid t_first + j dt, after their saves
+                i1, on_grid = _fixed_chunk_end(t_rows, t_first, dt, i0, i1)
             ts = t_save[..., i0 + 1 : i1 + 1]
             t0, t1 = t_save[..., i0], t_save[..., i1]
-            if fixed:  # chunks end on the step grid t_first + j dt
-                on_grid = t_first + np.ceil((t1 - t_first) / dt - 1e-9) * dt
-                t1 = np.where(t1 < t_end, np.minimum(on_grid, t_end), t1)
+            if fixed:
+                t0 = t_grid  # where the last chunk's steps ended
+                if on_grid is not None:
+                    on_grid = on_grid if t_save.ndim == 2 else on_grid[0]
+                    t1 = np.where(t1 < t_end, np.minimum(on_grid, t_end), t1)
+                t_grid = t1
+                # A chunk from grid point to grid point: k steps of (t1 - t0) / k, dt
+                # to round-off (diffrax's steps from t0 by dt can fall an ulp short
+                # of t1 and add a sliver).  Otherwise dt, the last step clipped.
+                n_steps = (t1 - t0) / dt
+                whole = np.abs(n_steps - np.round(n_steps)) < 1e-9
+                h = np.where(whole, (t1 - t0) / np.maximum(1.0, np.round(n_steps)), dt)
+                h = np.broadcast_to(h, (M,)).astype(float)
             k = ts.shape[-1]
             pad = chunk - k  # the last chunk: repeat its end (same shapes)
             ts_c = np.concatenate([ts, np.repeat(ts[..., -1:], pad, axis=-1)], -1) if pad else ts
@@ -499,9 +516,7 @@ def integrate(
                     reached = np.isfinite(t_last[i]) and np.isfinite(y_end[i]).all()
                     t_stop[i] = float(t_last[i]) if reached else float(t_rows[i, last])
                     stop[i] = y_end[i] if reached else out[i, last]
-            if fixed:
-                h = np.full(M, float(dt))
-            else:
+            if not fixed:
                 h = np.asarray(state[5])
             # a stopped member rides along at the uniform state (a few cheap steps)
             X = np.where(live[(slice(None),) + (None,) * (X0.ndim - 1)], y_end, 0.0)
@@ -618,6 +633,31 @@ def _frames(first: np.ndarray, n_save: int) -> np.ndarray:
 #: (6.4 periods at the scenes' save interval) keep a chunk's clipped last step
 #: below 1 % of the steps and the Python between chunks below 1 % of the time.
 CHUNK = 64
+
+
+def _fixed_chunk_end(t_rows, t_first, dt: float, i0: int, i1: int):
+    """``(i1, ends)``: the last save of a fixed-step chunk and, per member, the grid
+    point ``t_first + j dt`` the chunk ends on, the first at or after that save.
+
+    The chunk's steps end there, so the next chunk starts on the grid and the
+    steps are those of one solve.  That needs no save of the next chunk before
+    the end: ``i1`` is the last save in ``(i0, i1]`` (the last of all, or one
+    whose grid point comes before the save after it, for every member).  If
+    there is none (more saves inside one step than a chunk holds), ``ends`` is
+    ``None``: the chunk ends on its last save, with a shortened step, and the
+    next chunk's last step returns to the grid.
+    """
+    n_save = t_rows.shape[-1]
+    first = np.broadcast_to(t_first, t_rows.shape[:1])
+    for j in range(i1, i0, -1):
+        t = t_rows[:, j]
+        steps = (t - first) / dt
+        # a save on the grid to round-off (3 * 0.1 is not 0.3) is the grid point
+        on = np.abs(steps - np.round(steps)) < 1e-9
+        end = np.where(on, t, first + np.ceil(steps) * dt)
+        if j == n_save - 1 or bool(np.all(end < t_rows[:, j + 1])):
+            return j, end
+    return i1, None
 
 
 def chunk_size(frames: int, values_per_frame: int, budget_bytes: float = 32e6) -> int:

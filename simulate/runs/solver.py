@@ -70,9 +70,7 @@ def _batched_tendencies(problem, t, X, L):
 @jax.jit
 def _batched_flux(problem, t, X, L):
     def one(ti, xi, li):
-        _, q, q_left, its = stress_and_flux(
-            replace(problem, L0=li, rate=None), ti, xi
-        )
+        _, q, q_left, its = stress_and_flux(replace(problem, L0=li, rate=None), ti, xi)
         return q, (jnp.zeros(()) if q_left is None else q_left), its
 
     return jax.vmap(one)(t, X, L)

@@ -22,6 +22,7 @@ fixed steps, work counts.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import diffrax
 import numpy as np
@@ -89,6 +90,25 @@ def test_fixed_steps_are_exact_multiples_of_dt():
     res = integrate(scalar_rhs, y0, ts, dt=0.1)
     assert res.steps[0] == 3  # 0.1, 0.2, 0.3; no step ends on 0.013 or 0.25
     assert np.abs(res.y[0, :, :, 0] - exact(ts).T).max() < 1e-6
+
+
+def test_fixed_steps_go_on_across_chunks():
+    # A fixed-step run cut into chunks takes the steps of one solve: each chunk ends
+    # on the step grid after its last save, the next starts there.  (A run of more
+    # than one chunk used to stop with a TypeError, or start its chunks at their
+    # first save, off the grid, whose steps then passed the next save.)
+    y0 = exact(0.0).reshape(1, 2, 1)
+    for ts, dt in ((np.linspace(0.0, 0.5, 41), 0.0125), (np.linspace(0.0, 0.5, 11), 0.03)):
+        whole = integrate(scalar_rhs, y0, ts, dt=dt)
+        assert whole.steps[0] == round(0.5 / dt + 0.49)
+        for chunk in (3, 8):
+            part = integrate(scalar_rhs, y0, ts, dt=dt, chunk=chunk)
+            assert part.status == ["ok"] and part.steps[0] == whole.steps[0]
+            # the same steps; a save inside a step is the dense output's, whose
+            # error (~1e-8 here, as the whole run's against the exact solution)
+            # depends on where the solve ends, so the two agree to about that
+            np.testing.assert_allclose(part.y, whole.y, rtol=1e-7, atol=0)
+            assert np.abs(part.y[0, :, :, 0] - exact(ts).T).max() < 1e-7
 
 
 def fig3_batch(method, seeds, periods=2.0):
@@ -247,7 +267,10 @@ def test_the_chosen_step_shows_where_stability_sets_it():
 def test_fixed_steps_are_reported_as_such():
     from simulate.runs.runner import run
 
-    w = run(load_scene("fig3", ['numerics.method="fd"', "numerics.dt_s=7.0", "run.periods=1"])).work
+    # seven periods: 70 frames, two chunks of the one program
+    r = run(load_scene("fig3", ['numerics.method="fd"', "numerics.dt_s=7.0", "run.periods=7"]))
+    w = r.work
+    assert r.status == "ok" and w["steps"] == math.ceil(r.scene.run.t_end_s / 7.0 - 1e-9)
     assert w["dt_min_s"] == pytest.approx(7.0) and w["dt_max_s"] == pytest.approx(7.0)
 
 
