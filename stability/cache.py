@@ -26,7 +26,7 @@ __all__ = ["cached_expressions", "cache_dir", "SHIPPED", "build_shipped"]
 #: Shipped pre-derived expressions (package data).
 SHIPPED = Path(__file__).parent / "derived"
 
-_SOURCES = ("model.py", "laws.py", "linear.py", "closed_forms.py", "spectrum.py", "cache.py")
+_SOURCES = ("model.py", "laws.py", "linear.py", "closed_forms.py", "derivations.py", "cache.py")
 
 
 def cache_dir() -> Path:
@@ -71,8 +71,8 @@ def _serialise(exprs: dict[str, sp.Expr | None]) -> str:
 
 def build_shipped() -> list[Path]:
     """Derive the default models afresh and write ``stability/derived/`` (old files removed)."""
+    from .derivations import cache_key, derived_expressions
     from .model import COUPLINGS, Model
-    from .spectrum import cache_key, derived_expressions
 
     SHIPPED.mkdir(exist_ok=True)
     for old in SHIPPED.glob("*.json"):

@@ -18,13 +18,15 @@ import math
 import os
 from dataclasses import asdict, dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
 from .cache import _source_hash, cache_dir, cached_expressions
-from .closed_forms import derive, printed
-from .linear import k, linearise, x
+from .closed_forms import printed
+from .derivations import cache_key, derived_expressions
+from .linear import x
 from .model import SYMBOLS, Model
 from .parameters import Parameters
 
@@ -46,35 +48,6 @@ class _Functions:
     beta: object
     lambda_lin_paper: object
     lambda_lin_approx: object
-
-
-def derived_expressions(model: Model) -> dict[str, sp.Expr | None]:
-    """The expressions :func:`model_functions` lambdifies, derived afresh."""
-    lin = linearise(model)
-    tr = lin.trace.subs(k, sp.sqrt(x))
-    det = lin.det.subs(k, sp.sqrt(x))
-    if sp.limit(tr, x, sp.oo) != -sp.oo:  # pragma: no cover - guard on the model
-        raise RuntimeError("trace does not diverge to -oo; the k->oo limit needs another branch")
-    forms = derive(model)
-    return {
-        "trace": tr,
-        "det": det,
-        "limit": sp.limit(det / tr, x, sp.oo),
-        "lambda_lin": forms.lambda_lin,
-        "omega": forms.omega,
-    }
-
-
-def cache_key(model: Model) -> str:
-    """File-name key of ``model`` in the derivation cache (its laws too, if not the paper's)."""
-    key = (
-        model.coupling
-        + "-"
-        + hashlib.sha256(" ".join(sorted(model.effects)).encode()).hexdigest()[:8]
-    )
-    if not model.laws.is_paper:
-        key += "-laws-" + hashlib.sha256(repr(model.laws).encode()).hexdigest()[:12]
-    return key
 
 
 @cache
@@ -160,16 +133,14 @@ def analyse_stored(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum
     command and each pool worker.  The first analysis of a process imports
     ``scipy.optimize`` and lambdifies the model (0.5 s of a 2.6 s ``simulate run``);
     a later process with the same parameters and model reads the numbers instead.
-    The key holds the model (:func:`cache_key`), every parameter's value, the
-    analysing code (``stability``'s sources) and numpy's and scipy's versions, so
+    The key holds the model (:func:`cache_key`), every parameter's value and
+    :func:`_analysis_fingerprint` (the code and the libraries that computed it), so
     an entry never outlives what computed it.  A missing, corrupt or unwritable
     entry is computed afresh.  (Not :func:`analyse` itself: the phase diagram
     analyses thousands of parameter sets once each.)
     """
-    import scipy  # the package only (its submodules load lazily): for the version
-
     values = sorted(params.as_dict().items())
-    text = json.dumps([cache_key(model), values, _source_hash(), np.__version__, scipy.__version__])
+    text = json.dumps([cache_key(model), values, _analysis_fingerprint()])
     path = cache_dir() / "spectra" / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.json"
     try:
         return _spectrum_from(json.loads(path.read_text()))
@@ -184,6 +155,17 @@ def analyse_stored(params: Parameters, model: Model = DEFAULT_MODEL) -> Spectrum
     except OSError:
         pass
     return spectrum
+
+
+@cache
+def _analysis_fingerprint() -> str:
+    """What the analysis depends on beyond the model and the parameters: the
+    derivation's sources (:func:`stability.cache._source_hash`), this module's own
+    (its searches), and numpy's and scipy's versions."""
+    import scipy  # the package only (its submodules load lazily): for the version
+
+    here = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+    return f"{_source_hash()}-{here}-numpy{np.__version__}-scipy{scipy.__version__}"
 
 
 def _spectrum_from(data: dict) -> Spectrum:

@@ -9,8 +9,8 @@ import numpy as np
 import sympy as sp
 
 from stability import cache
+from stability.derivations import cache_key, derived_expressions
 from stability.model import COUPLINGS, Model
-from stability.spectrum import cache_key, derived_expressions
 
 
 def test_shipped_derivations_are_current():
@@ -67,3 +67,10 @@ def test_a_stored_analysis_is_the_analysis_and_is_read_back(tmp_path, monkeypatc
     for i, entry in enumerate(sorted((tmp_path / "spectra").glob("*.json"))):
         entry.write_text(('{"alpha": ', "{}", "[1, 2]")[i % 3])  # cut short, or valid but wrong
     assert [spectrum.analyse_stored(p, m) for p, m in cases] == fresh
+    # another analysing code (or numpy, scipy) is another entry: not read, analysed
+    calls = []
+    analyse = spectrum.analyse
+    monkeypatch.setattr(spectrum, "analyse", lambda p, m: calls.append(1) or analyse(p, m))
+    monkeypatch.setattr(spectrum, "_analysis_fingerprint", lambda: "other code")
+    assert spectrum.analyse_stored(*cases[0]) == fresh[0] and calls == [1]
+    assert len(list((tmp_path / "spectra").glob("*.json"))) == len(cases) + 1
