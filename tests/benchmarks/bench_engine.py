@@ -4,7 +4,9 @@
    (``work["wall_s"]``, compiled programs warm) against the baselines of
    ``baseline_rhs.py`` (the same finite-volume equations, n = 128, handed to
    ``scipy.integrate.solve_ivp`` LSODA at rtol 1e-6, in numpy and compiled with
-   numba); median of ``--repeat``, interleaved.
+   numba); median of ``--repeat``, interleaved.  Like for like, also: ours on
+   the baselines' grid and tolerance (fd n = 128, rtol 1e-6), and numba LSODA on
+   the scene's grid (n = 256, rtol 1e-6).
 2. The whole command a user types, ``simulate run fig3 -o X.npz --quiet``, with
    a warm compilation cache (one run first), against the whole process of
    ``numpy_baseline.py`` (the numpy baseline as a user's script: 60 periods,
@@ -53,29 +55,39 @@ def single_run(repeat: int) -> dict:
     from simulate.scenes.reading import load_scene
 
     scene = load_scene("fig3")
-    fd = load_scene("fig3", ['numerics.method="fd"', "numerics.n=128"])
-    p, L = fd.parameters, fd.tube.length_m
-    grid, solver = build_solver(fd)
-    y = initial_state(fd.initial, "periodic", grid, L)[0]
-    y0 = np.concatenate([y[0], y[1]])
-    t_end, save = fd.run.t_end_s, fd.run.save_every_s
-    baselines = {"numpy LSODA": make_numpy_rhs(p, 128, L)}
-    numba = make_numba_rhs(p, 128, L)
-    if numba is not None:
-        numba(0.0, y0)  # compile
-        baselines["numba LSODA"] = numba
     nu = scene.numerics
+
+    def start(n):  # the baselines' y = (A, g) of the scene's initial state on n cells
+        fd = load_scene("fig3", ['numerics.method="fd"', f"numerics.n={n}"])
+        grid, _ = build_solver(fd)
+        y = initial_state(fd.initial, "periodic", grid, fd.tube.length_m)[0]
+        return fd, np.concatenate([y[0], y[1]])
+
+    fd, y0 = start(128)
+    p, L = fd.parameters, fd.tube.length_m
+    t_end, save = fd.run.t_end_s, fd.run.save_every_s
+    baselines = {"numpy LSODA": (make_numpy_rhs(p, 128, L), y0)}
+    for n in (128, nu.n):  # the baselines' grid, and the scene's
+        numba = make_numba_rhs(p, n, L)
+        if numba is not None:
+            y0_n = start(n)[1]
+            numba(0.0, y0_n)  # compile
+            baselines["numba LSODA" + ("" if n == 128 else f" n={n}")] = (numba, y0_n)
     print(f"scene fig3 as shipped: {nu.method}, n = {nu.n}, rtol {nu.rtol:g}, {nu.stepper}")
     first = run(scene)
     print(f"  first run in this process: compile {first.work['compile_s']:.2f} s")
-    walls = {"ours (fig3 scene)": [], **{k: [] for k in baselines}}
+    # like for like: the baselines' grid (fd n = 128) and tolerance (rtol 1e-6)
+    alike = load_scene("fig3", ['numerics.method="fd"', "numerics.n=128", "numerics.rtol=1e-6"])
+    run(alike)
+    walls = {"ours (fig3 scene)": [], "ours (n=128, rtol 1e-6)": [], **{k: [] for k in baselines}}
     work = {}
     for _ in range(repeat):
         r = run(scene)
         walls["ours (fig3 scene)"].append(r.work["wall_s"])
         work = r.work
-        for name, f in baselines.items():
-            walls[name].append(run_ivp(f, y0, t_end, save, "LSODA", 1e-6)[1])
+        walls["ours (n=128, rtol 1e-6)"].append(run(alike).work["wall_s"])
+        for name, (f, y_start) in baselines.items():
+            walls[name].append(run_ivp(f, y_start, t_end, save, "LSODA", 1e-6)[1])
     med = {k: _median(v) for k, v in walls.items()}
     print(f"  ours: {work['steps']} steps ({work['rejected']} rejected), {work['nfev']} RHS")
     for k, v in med.items():
@@ -83,6 +95,10 @@ def single_run(repeat: int) -> dict:
     ours = med["ours (fig3 scene)"]
     for k in baselines:
         print(f"  ratio {k} / ours: {med[k] / ours:.2f}")
+    for k in ("numpy LSODA", "numba LSODA"):
+        if k in med:
+            ratio = med[k] / med["ours (n=128, rtol 1e-6)"]
+            print(f"  ratio {k} / ours on the baselines' grid and rtol: {ratio:.2f}")
     return med
 
 
