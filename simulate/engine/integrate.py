@@ -315,6 +315,7 @@ def integrate(
     max_steps: int = 200_000,
     chunk: int | None = None,
     observe: Callable | None = None,
+    observe_from=None,
     progress: Callable[[float], None] | None = None,
 ) -> Integration:
     """Integrate ``dX/dt = f(t, X, args)`` for a batch, saving at ``t_save``.
@@ -356,6 +357,11 @@ def integrate(
         ``observe(t, X, args)`` of one member, saved with every frame (a pytree of
         arrays; in ``extra["observed"]``, shape ``(M, n_save, ...)``, NaN where not
         reached; frame 0 included).  Part of the compiled program, like ``f``.
+    observe_from
+        With ``observe``: a time (or one per member) before which frames need not
+        be observed.  A chunk whose saves all lie before it, for every member,
+        skips the observe program and its frames stay NaN in ``extra["observed"]``
+        (``None`` if no chunk was observed).  Default: every frame.
     chunk
         Save times per compiled call; default :func:`chunk_size`.
     progress
@@ -424,6 +430,8 @@ def integrate(
     chunk_fn = observe_fn = None
     i0 = 0
     t_grid = t_first  # fixed steps: the time the state X is at
+    # the earliest member's: a chunk is observed if any member may need it
+    watch_from = None if observe_from is None else float(np.min(observe_from))
     try:
         while i0 < n_save - 1:
             i1 = min(i0 + chunk, n_save - 1)
@@ -473,7 +481,10 @@ def integrate(
             t_clock = _time.perf_counter()
             X_start = call_args[0]
             ys, y_end, t_last, result, (acc, rej), state = chunk_fn(*call_args)
-            if observe is not None:  # at the chunk's start and its saves
+            watch = observe is not None and (
+                observe_from is None or float(np.max(t_save[..., i1])) >= watch_from
+            )
+            if watch:  # at the chunk's start and its saves
                 obs_args = (X_start, call_args[1], ys, call_args[3], args)
                 if observe_fn is None:  # the chunk's time is integration, not compilation
                     jax.block_until_ready(ys)
@@ -485,9 +496,11 @@ def integrate(
                     t_clock = _time.perf_counter()
                 obs = jax.tree_util.tree_map(np.asarray, observe_fn(*obs_args))
             ys, y_end, t_last, result = (np.asarray(a) for a in (ys, y_end, t_last, result))
-            if observe is not None:
-                if observed is None:  # the start of the first chunk is frame 0
-                    observed = jax.tree_util.tree_map(lambda o: _frames(o[:, 0], n_save), obs)
+            if watch:
+                if observed is None:  # the start of the first observed chunk is frame i0
+                    observed = jax.tree_util.tree_map(
+                        lambda o, at=i0: _frames(o[:, 0], n_save, at), obs
+                    )
                 obs = jax.tree_util.tree_map(lambda o: o[:, 1:], obs)
             acc, rej = np.asarray(acc), np.asarray(rej)
             wall += _time.perf_counter() - t_clock
@@ -500,7 +513,7 @@ def integrate(
                 good = result[i] == 0
                 n_ok = k if good else int(np.argmin(ok_frames[i])) if not ok_frames[i].all() else k
                 out[i, i0 + 1 : i0 + 1 + n_ok] = ys[i, :n_ok]
-                if observed is not None:
+                if watch:
                     for o_all, o in zip(
                         jax.tree_util.tree_leaves(observed),
                         jax.tree_util.tree_leaves(obs),
@@ -622,10 +635,10 @@ def validate_members(M: int, t_save: np.ndarray, args, batched_args: bool) -> No
                 )
 
 
-def _frames(first: np.ndarray, n_save: int) -> np.ndarray:
-    """An array for one observable at every save, NaN but frame 0."""
+def _frames(first: np.ndarray, n_save: int, at: int = 0) -> np.ndarray:
+    """An array for one observable at every save, NaN but frame ``at``."""
     out = np.full((first.shape[0], n_save) + first.shape[1:], np.nan)
-    out[:, 0] = np.asarray(first)
+    out[:, at] = np.asarray(first)
     return out
 
 

@@ -21,6 +21,10 @@ from simulate.runs.analysis import (
 __all__ = ["RunResult"]
 
 
+#: The last periods of a run that :meth:`RunResult.summary` reads.
+SUMMARY_PERIODS = 10
+
+
 @dataclass
 class RunResult:
     """Fields and work of one run (SI).
@@ -55,7 +59,7 @@ class RunResult:
             }
         period = sc.period_s or (self.t[-1] - self.t[0]) / 10
         dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
-        w = max(2, min(n_ok, int(round(10 * period / dt)) + 1))
+        w = max(2, min(n_ok, int(round(SUMMARY_PERIODS * period / dt)) + 1))
         sl = slice(n_ok - w, n_ok)
         a = sc.parameters.a * (1 + self.eps[sl])
         L_end = float(self.L[n_ok - 1])

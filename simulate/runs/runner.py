@@ -33,7 +33,7 @@ from simulate.engine.grids import FDGrid
 from simulate.engine.integrate import integrate
 from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
-from simulate.runs.result import RunResult
+from simulate.runs.result import SUMMARY_PERIODS, RunResult
 from simulate.runs.sharing import save_times, shared_key
 from simulate.runs.solver import SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
@@ -73,21 +73,24 @@ def _differences(a, b, prefix: str = "") -> list[str]:
     return [] if a == b else [prefix[:-1]]
 
 
-def run(scene, *, progress: bool = False) -> RunResult:
-    """Integrate ``scene`` and return its :class:`RunResult`.
+def run(scene, *, progress: bool = False, flux_periods: float | None = None) -> RunResult:
+    """Integrate ``scene`` and return its :class:`RunResult` (``flux_periods``:
+    as in :func:`run_many`).
 
     Raises
     ------
     RunFailed
         If the run stopped early (the result up to that time is attached).
     """
-    (result,) = run_many([scene], progress=progress)
+    (result,) = run_many([scene], progress=progress, flux_periods=flux_periods)
     if result.status != "ok":
         raise RunFailed(result.message, result)
     return result
 
 
-def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
+def run_many(
+    scenes, *, progress: bool = False, flux_periods: float | None = None
+) -> list[RunResult]:
     """Integrate scenes with equal :func:`shared_key` as one batch.
 
     The engine advances all members in one compiled call per chunk
@@ -107,6 +110,14 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     sides) and the chosen step sizes are the member's own; ``wall_s`` (the
     integration) and ``compile_s`` (compiling its programs, 0 when cached) are
     the batch's, shared by ``batch_size`` members.
+
+    ``flux_periods``: the flux ``Q`` is needed only at the frames of the last
+    ``flux_periods`` linear periods of each run (at least the ten
+    :meth:`~simulate.runs.result.RunResult.summary` reads; an ensemble that stores
+    ``last:K`` asks for K), so earlier chunks skip the flux program
+    (12 % of a Fig 3 batch's integration) and their ``Q`` is NaN.  A member that
+    stops early has the fluxes of its own last ``flux_periods`` computed
+    afterwards.  Every other field is as without it.  Ignored with growth.
 
     Raises
     ------
@@ -143,6 +154,14 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
     bounds.append(math.inf)
 
     bar = _progress_bar(scene, M, float(t_save[-1])) if progress else None
+    if growth is not None:
+        flux_periods = None
+    flux_from = None
+    if flux_periods is not None:
+        flux_periods = max(flux_periods, SUMMARY_PERIODS)  # what summary() reads
+        flux_from = np.array(
+            [_window_start(sc, t, flux_periods) for sc, t in zip(scenes, t_rows, strict=True)]
+        )
 
     frames: list[list[np.ndarray]] = [[] for _ in range(M)]
     fluxes: list[list[np.ndarray]] = [[] for _ in range(M)]  # q at the nodes, per frame
@@ -201,6 +220,7 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             dt=nu.dt_s,  # without it, the first step from Hairer's estimate
             radius_floor=RADIUS_FLOOR,
             observe=node_flux,
+            observe_from=flux_from,
             progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
         )
         chose = np.isfinite(res.h_mean)
@@ -219,13 +239,13 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             row_t = seg_t[row] if seg_t.ndim == 2 else seg_t
             keep = np.isin(row_t[:saved], t_rows[i])
             keep[0] = seg == 0
-            q, its = res.extra["observed"]
+            q, its = _observed(res)
             for j in np.flatnonzero(keep):
                 frames[i].append(1.0 + res.y[row, j])
                 fluxes[i].append(q[row, j])
                 times[i].append(row_t[j])
             solve_its[i] += float(np.nansum(its[row, :saved]))
-            solve_frames[i] += saved
+            solve_frames[i] += int(np.isfinite(its[row, :saved]).sum())
             if res.status[row] != "ok":
                 status[i] = "failed"
                 message[i] = _failure_message(res, row, grid, lengths[i], nu)
@@ -242,6 +262,10 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
         y = np.stack([1.0 + res.y[row, saved - 1] for row, saved in survivors])
     if bar is not None:
         bar.close()
+    if flux_periods is not None:
+        for i, sc in enumerate(scenes):
+            if status[i] != "ok" and times[i]:
+                _fill_fluxes(built[i][1], sc, frames[i], fluxes[i], times[i], flux_periods)
     results = []
     for i, sc in enumerate(scenes):
         chose = h_count[i] > 0
@@ -258,6 +282,33 @@ def run_many(scenes, *, progress: bool = False) -> list[RunResult]:
             )
         )
     return results
+
+
+def _window_start(scene, t: np.ndarray, periods: float) -> float:
+    """The first time of a run's last ``periods`` linear periods (as the summary
+    and :class:`~simulate.runs.store.Storage` reckon them), a save earlier."""
+    period = scene.period_s or (t[-1] - t[0]) / 10
+    step = t[1] - t[0] if len(t) > 1 else 0.0
+    return float(t[-1] - periods * period * (1 + 1e-9) - step)
+
+
+def _observed(res):
+    """``(q, iterations)`` at every frame of ``res``, NaN where not observed."""
+    if res.extra["observed"] is not None:
+        return res.extra["observed"]
+    # no chunk reached the flux window (every member stopped before it)
+    return np.full(res.y.shape[:2] + res.y.shape[-1:], np.nan), np.full(res.y.shape[:2], np.nan)
+
+
+def _fill_fluxes(solver, scene, frames, fluxes, times, periods: float) -> None:
+    """The fluxes a member that stopped early lacks in its own last ``periods``."""
+    t = np.asarray(times)
+    start = _window_start(scene, t, periods)
+    need = [j for j in range(len(t)) if t[j] >= start and not np.isfinite(fluxes[j]).all()]
+    if need:
+        q = solver.node_flux(t[need], np.stack([frames[j] for j in need]))
+        for j, row in zip(need, q, strict=True):
+            fluxes[j] = row
 
 
 def _check_shared(scenes) -> None:

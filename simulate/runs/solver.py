@@ -22,7 +22,7 @@ from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.integrate import Integration, integrate
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.engine.terms import Terms, assemble
-from simulate.engine.vector_field import Problem, stress_and_flux, tendencies, values
+from simulate.engine.vector_field import Problem, node_flux, stress_and_flux, tendencies, values
 from stability.laws import PAPER_LAWS, Laws
 from stability.model import EFFECTS, validate_effects
 from stability.parameters import Parameters
@@ -74,6 +74,11 @@ def _batched_flux(problem, t, X, L):
         return q, (jnp.zeros(()) if q_left is None else q_left), its
 
     return jax.vmap(one)(t, X, L)
+
+
+@jax.jit
+def _node_fluxes(problem, t, X):
+    return jax.vmap(lambda ti, xi: node_flux(ti, xi, problem)[0])(t, X)
 
 
 @jax.jit
@@ -130,6 +135,14 @@ class Solver:
         X = jnp.asarray(np.asarray(y, dtype=float) - 1.0)
         J = _jacobian(problem, jnp.asarray(float(t)), X)
         return np.asarray(J).reshape(X.size, X.size)
+
+    def node_flux(self, t, y) -> np.ndarray:
+        """The volume flux per reference area at the nodes, as a run saves it
+        (:func:`~simulate.engine.vector_field.node_flux`), of absolute states
+        ``y`` ``(F, 2, N)`` at times ``t`` ``(F,)`` on the problem's length law."""
+        X = jnp.asarray(np.asarray(y, dtype=float) - 1.0)
+        t = jnp.asarray(np.asarray(t, dtype=float).reshape(-1))
+        return np.asarray(_node_fluxes(self.problem, t, X))
 
     def flux(self, t, y, L):
         """``(q, q_left, iterations)``: the volume flux per reference area (on the

@@ -121,6 +121,13 @@ class Storage:
             return True
         return self.keep == other.keep == "last" and self.periods >= other.periods
 
+    def flux_periods(self) -> float | None:
+        """The last periods of a run whose fluxes are stored (``None``: every
+        frame's; :func:`~simulate.runs.runner.run_many` adds the summary's)."""
+        if self.keep == "all":
+            return None
+        return 0.0 if self.keep == "summary" else self.periods
+
     def trim(self, result):
         """``result`` with only the frames to store (a copy; None for ``summary``).
 

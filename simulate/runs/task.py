@@ -53,7 +53,7 @@ def execute(
         start = time.perf_counter()
         try:
             scenes = [scene_from_dict(base, source, overrides=o) for o in overrides]
-            results = run_many(scenes)
+            results = run_many(scenes, flux_periods=storage.flux_periods())
         except Exception:
             return [execute(base, source, [o], storage)[0] for o in overrides]
         share = (time.perf_counter() - start) / len(scenes)
@@ -62,7 +62,7 @@ def execute(
     try:
         scene = scene_from_dict(base, source, overrides=overrides[0])
         try:
-            result, status, message = run(scene), "ok", ""
+            result, status, message = run(scene, flux_periods=storage.flux_periods()), "ok", ""
         except RunFailed as exc:
             result, status, message = exc.result, "failed", one_line(exc)
         return [_entry(result, status, message, time.perf_counter() - start, storage)]

@@ -185,3 +185,38 @@ def test_a_member_failing_at_its_parameter_value_stops_alone(sweep_batch):
         assert together[name].status == "ok"
         assert together[name].t[-1] == pytest.approx(scenes[name].run.t_end_s)
         assert np.isfinite(together[name].eps).all()
+
+
+def _without_work(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k != "work"}
+
+
+def test_a_flux_window_skips_the_early_fluxes_and_changes_nothing_else():
+    # 300 frames in chunks of 64; the window is the summary's last 10 periods (3
+    # asked for is raised to them), inside the fourth and fifth chunks, so the
+    # first three skip the flux program (what an ensemble storing last:K asks for)
+    extra = [*QUICK[1:], "run.periods=30"]
+    scenes = [load_scene("fig3", [*extra, f"initial.seed={s}"]) for s in (0, 1)]
+    full, part = run_many(scenes), run_many(scenes, flux_periods=3)
+    for sc, a, b in zip(scenes, full, part, strict=True):
+        assert a.status == b.status == "ok"
+        for name in ("t", "eps", "c", "L"):
+            np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
+        window = a.t >= a.t[-1] - 10 * sc.period_s - (a.t[1] - a.t[0])
+        np.testing.assert_array_equal(b.Q[window], a.Q[window])
+        assert np.isfinite(a.Q).all() and np.isnan(b.Q[: 3 * 64]).all()
+        assert _without_work(b.summary()) == _without_work(a.summary())
+        assert b.work["steps"] == a.work["steps"]
+
+
+def test_a_member_that_stops_early_has_its_last_fluxes_computed_afterwards():
+    # the pinch stops near t = 900 s, long before the window of a 20000 s run
+    pinch = load_scene("fig3", [*QUICK[1:], *MEMBERS["pinch"][:2], "run.t_end_s=20000"])
+    (a,) = run_many([pinch])
+    (b,) = run_many([pinch], flux_periods=10)
+    assert a.status == b.status == "failed" and a.t[-1] < 2000
+    np.testing.assert_array_equal(b.eps, a.eps)
+    tail = b.t >= b.t[-1] - 10 * pinch.period_s - (b.t[1] - b.t[0])
+    assert np.isfinite(b.Q[tail]).all()
+    np.testing.assert_allclose(b.Q[tail], a.Q[tail], rtol=1e-10, atol=1e-12 * np.abs(a.Q).max())
+    assert _without_work(b.summary()) == pytest.approx(_without_work(a.summary()), rel=1e-9)
