@@ -219,4 +219,13 @@ def test_a_member_that_stops_early_has_its_last_fluxes_computed_afterwards():
     tail = b.t >= b.t[-1] - 10 * pinch.period_s - (b.t[1] - b.t[0])
     assert np.isfinite(b.Q[tail]).all()
     np.testing.assert_allclose(b.Q[tail], a.Q[tail], rtol=1e-10, atol=1e-12 * np.abs(a.Q).max())
-    assert _without_work(b.summary()) == pytest.approx(_without_work(a.summary()), rel=1e-9)
+    # the fluxes come from another program (rounding ~1e-16 of Q); the net flow is
+    # a mean of Q that cancels, so its bound is on the scale of the oscillatory flow
+    sa, sb = _without_work(a.summary()), _without_work(b.summary())
+    assert sa.keys() == sb.keys()
+    scale = 1e-9 * abs(sa["osc_flow_m3_per_s"])
+    for key, value in sa.items():
+        if isinstance(value, float):
+            assert sb[key] == pytest.approx(value, rel=1e-9, abs=scale), key
+        else:
+            assert sb[key] == value, key
