@@ -18,11 +18,17 @@ from simulate.runs.analysis import (
     wave_size,
 )
 
-__all__ = ["RunResult"]
+__all__ = ["RunResult", "SUMMARY_PERIODS", "run_period"]
 
 
 #: The last periods of a run that :meth:`RunResult.summary` reads.
 SUMMARY_PERIODS = 10
+
+
+def run_period(scene, t: np.ndarray) -> float:
+    """The period a run's windows are counted in: the scene's linear period, or,
+    for a scene without one (a stable tube), a tenth of the run's times ``t``."""
+    return scene.period_s or (t[-1] - t[0]) / 10
 
 
 @dataclass
@@ -57,7 +63,7 @@ class RunResult:
                 "t_end_s": float(self.t[0]) if n_ok else None,
                 "work": self.work,
             }
-        period = sc.period_s or (self.t[-1] - self.t[0]) / 10
+        period = run_period(sc, self.t)
         dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
         w = max(2, min(n_ok, int(round(SUMMARY_PERIODS * period / dt)) + 1))
         sl = slice(n_ok - w, n_ok)

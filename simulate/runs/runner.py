@@ -33,7 +33,7 @@ from simulate.engine.grids import FDGrid
 from simulate.engine.integrate import integrate
 from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
-from simulate.runs.result import SUMMARY_PERIODS, RunResult
+from simulate.runs.result import SUMMARY_PERIODS, RunResult, run_period
 from simulate.runs.sharing import save_times, shared_key
 from simulate.runs.solver import SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
@@ -114,8 +114,8 @@ def run_many(
     ``flux_periods``: the flux ``Q`` is needed only at the frames of the last
     ``flux_periods`` linear periods of each run (at least the ten
     :meth:`~simulate.runs.result.RunResult.summary` reads; an ensemble that stores
-    ``last:K`` asks for K), so earlier chunks skip the flux program
-    (12 % of a Fig 3 batch's integration) and their ``Q`` is NaN.  A member that
+    ``last:K`` asks for K), so earlier chunks skip the flux program (a batch of 8
+    Fig 3 members over 200 periods: 2.41 against 2.64 s) and their ``Q`` is NaN.  A member that
     stops early has the fluxes of its own last ``flux_periods`` computed
     afterwards.  Every other field is as without it.  Ignored with growth.
 
@@ -287,7 +287,7 @@ def run_many(
 def _window_start(scene, t: np.ndarray, periods: float) -> float:
     """The first time of a run's last ``periods`` linear periods (as the summary
     and :class:`~simulate.runs.store.Storage` reckon them), a save earlier."""
-    period = scene.period_s or (t[-1] - t[0]) / 10
+    period = run_period(scene, t)
     step = t[1] - t[0] if len(t) > 1 else 0.0
     return float(t[-1] - periods * period * (1 + 1e-9) - step)
 

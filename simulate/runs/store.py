@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from simulate import filelock
+from simulate.runs.result import run_period
 from simulate.scenes.reading import Scene
 
 __all__ = [
@@ -139,7 +140,7 @@ class Storage:
         t = result.t
         if self.keep == "all" or len(t) < 2:
             return result
-        period = result.scene.period_s or (t[-1] - t[0]) / 10
+        period = run_period(result.scene, t)
         # the tolerance keeps the frame at exactly t_end - K periods despite round-off
         first = int(np.searchsorted(t, t[-1] - self.periods * period * (1 + 1e-9)))
         first = min(first, len(t) - 2)

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from simulate.engine.grids import BOUNDARIES, FDGrid
+from simulate.engine.integrate import CHUNK
 from simulate.engine.jaxconfig import jnp
 from simulate.runs.runner import run, run_many, save_times, shared_key
 from simulate.scenes.reading import load_scene
@@ -204,7 +205,7 @@ def test_a_flux_window_skips_the_early_fluxes_and_changes_nothing_else():
             np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
         window = a.t >= a.t[-1] - 10 * sc.period_s - (a.t[1] - a.t[0])
         np.testing.assert_array_equal(b.Q[window], a.Q[window])
-        assert np.isfinite(a.Q).all() and np.isnan(b.Q[: 3 * 64]).all()
+        assert np.isfinite(a.Q).all() and np.isnan(b.Q[: 3 * CHUNK]).all()
         assert _without_work(b.summary()) == _without_work(a.summary())
         assert b.work["steps"] == a.work["steps"]
 
