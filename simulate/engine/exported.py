@@ -138,19 +138,24 @@ def _load(path: Path):
     return jax.export.deserialize(blob), out_tree
 
 
-def _export(fn, leaves, treedef, static, path: Path):
+def _export(fn, leaves, treedef, static):
+    """``fn`` traced and exported: ``(exported, out_tree)``."""
     flat, out_tree = _flat(fn, treedef, static)
     specs = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
     exp = jax.export.export(jax.jit(flat))(*specs)
+    return exp, out_tree[0]
+
+
+def _store(path: Path, exp, out_tree) -> None:
+    """Write ``exp`` to ``path``, atomically: a concurrent reader sees all or nothing."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         with tmp.open("wb") as fh:
-            pickle.dump((out_tree[0], exp.serialize()), fh)
-        os.replace(tmp, path)  # atomic: a concurrent reader sees all or nothing
+            pickle.dump((out_tree, exp.serialize()), fh)
+        os.replace(tmp, path)
     except OSError:  # an unwritable store is no store
         pass
-    return exp, out_tree[0]
 
 
 #: How long a process waits for another that is making the same program, before
@@ -230,11 +235,17 @@ def compiled(
         try:
             if mine not in _PROGRAMS:  # this process's programs, then the disk's
                 with _making(path):
+                    new = not path.exists()
                     exp, out_tree = (
-                        _load(path) if path.exists() else _export(fn, leaves, treedef, static, path)
+                        _export(fn, leaves, treedef, static) if new else _load(path)
                     )
                     lowered = jax.jit(exp.call).lower(*leaves)
                     _PROGRAMS[mine] = (_compile(lowered, options), out_tree)
+                    if new:
+                        # Only now, with the machine code in XLA's cache: a process
+                        # that finds the file takes no lock and would compile the
+                        # program again if it came while this one was compiling.
+                        _store(path, exp, out_tree)
             program, out_tree = _PROGRAMS[mine]
 
             def call(*call_args):

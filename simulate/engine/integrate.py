@@ -219,7 +219,7 @@ def _chunk(
         else:
             ctrl = _controller(m, rtol, atol, t1, dtmin)
             first = h0 <= 0
-            h_first = ctrl.first_step(diffrax.ODETerm(f), t0, x0, args, solver.func, m.q)
+            h_first = ctrl.first_step(diffrax.ODETerm(f), t0, x0, args, solver.func, m.q, first)
             h0 = jnp.where(first, h_first, h0)
             st = jax.tree_util.tree_map(
                 lambda new, old: jnp.where(first, new, old), fresh_state(h0), st

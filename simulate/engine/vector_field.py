@@ -147,6 +147,16 @@ def node_flux(t, X, problem: Problem):
 
 def tendencies(t, X, problem: Problem):
     """``dX/dt`` of one tube (the signature of a diffrax vector field)."""
+    return _traced_once(t, X, problem)
+
+
+@jax.jit
+def _traced_once(t, X, problem: Problem):
+    # A jit of its own, so that JAX traces the right-hand side once per argument
+    # structure and reuses that for every call in a program: a chunk asks for it
+    # seven times (diffrax's checks and stage loop, the first step), and each
+    # trace of the generated terms cost ~0.1 s (a Fig 3 chunk's tracing 0.67
+    # against 0.81 s).  XLA inlines the call: the program is the same.
     grid = problem.grid
     T = problem.terms()
     u, eps, v, A, bad = _fields(X)

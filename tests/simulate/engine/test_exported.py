@@ -176,6 +176,24 @@ def test_a_program_being_made_is_waited_for_not_made_twice(store, monkeypatch):
     assert _files(store) == [path]  # the locks are kept outside the store
 
 
+def test_a_programs_file_appears_only_once_it_is_compiled(store, monkeypatch):
+    # A process finding the file takes no lock and loads it, trusting XLA's cache for
+    # the machine code.  Written before the compile (as it was), a process arriving
+    # during the first's compile compiled the program too: three programs in one
+    # suite's census (2026-12-21), e.g. a test_theory chunk 4.5 then 3.5 CPU-s.
+    seen = []
+    compile_ = exported._compile
+
+    def watched(lowered, options):
+        seen.append(_files(store))
+        return compile_(lowered, options)
+
+    monkeypatch.setattr(exported, "_compile", watched)
+    x, a = np.linspace(0.0, 1.0, 5), np.float64(2.0)
+    exported.compiled(_affine, (x, a), {"power": 3}, name="affine")
+    assert seen == [[]] and len(_files(store)) == 1
+
+
 def _enter(path):
     with exported._making(path):
         return "entered"
