@@ -163,6 +163,19 @@ def test_discrete_balances_close(boundary, rng):
     assert abs(np.sum(w * (dy[0, 1] - R))) < 1e-12 * np.sum(w * np.abs(dy[0, 1]))
 
 
+def _operations(jaxpr) -> int:
+    """The equations of ``jaxpr``, those of the programs it calls counted in (the
+    right-hand side is one ``jit`` of its own inside ``tendencies``)."""
+    count = 0
+    for eqn in jaxpr.eqns:
+        count += 1
+        for param in eqn.params.values():
+            inner = getattr(param, "jaxpr", param)  # a ClosedJaxpr's, or a Jaxpr
+            if hasattr(inner, "eqns"):
+                count += _operations(inner)
+    return count
+
+
 @pytest.mark.parametrize("effect", sorted(EFFECTS))
 def test_a_switched_off_effect_is_not_in_the_compiled_program(effect):
     # The effects select the traced program: without one, the right-hand side
@@ -172,7 +185,7 @@ def test_a_switched_off_effect_is_not_in_the_compiled_program(effect):
 
     def size(effects):
         problem = solver_for(grid, PARAMS, effects).problem
-        return len(jax.make_jaxpr(tendencies)(0.0, X, problem).eqns)
+        return _operations(jax.make_jaxpr(tendencies)(0.0, X, problem).jaxpr)
 
     assert size(set(EFFECTS) - {effect}) < size(EFFECTS)
 
