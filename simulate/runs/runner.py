@@ -35,7 +35,7 @@ from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
 from simulate.runs.result import SUMMARY_PERIODS, RunResult, run_period
 from simulate.runs.sharing import save_times, shared_key
-from simulate.runs.solver import SOLVERS, build_solver
+from simulate.runs.solver import RADIUS_FLOOR, SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
 
 __all__ = [
@@ -56,11 +56,6 @@ class RunFailed(RuntimeError):
     def __init__(self, message: str, result: RunResult):
         super().__init__(message)
         self.result = result
-
-
-#: A radius below this fraction of a* counts as zero: the error control would
-#: otherwise shrink the step towards the singularity until it gives up.
-RADIUS_FLOOR = 1e-3
 
 
 def _differences(a, b, prefix: str = "") -> list[str]:

@@ -27,7 +27,11 @@ from stability.laws import PAPER_LAWS, Laws
 from stability.model import EFFECTS, validate_effects
 from stability.parameters import Parameters
 
-__all__ = ["SOLVERS", "Solver", "build_solver", "solver_for", "k_cut"]
+__all__ = ["SOLVERS", "RADIUS_FLOOR", "Solver", "build_solver", "solver_for", "k_cut"]
+
+#: A radius below this fraction of a* counts as zero: the error control would
+#: otherwise shrink the step towards the singularity until it gives up.
+RADIUS_FLOOR = 1e-3
 
 
 def _spectral(scene, n: int, k_cut: float):
@@ -118,7 +122,14 @@ class Solver:
     def integrate(self, y0, t_save, *, L: float | None = None, **options) -> Integration:
         """Integrate absolute states ``y0`` ``(M, 2, N)`` over ``t_save`` on a tube of
         fixed length ``L`` (default: the scene's length law); ``options`` go to
-        :func:`simulate.engine.integrate.integrate`.  The saved ``y`` are absolute."""
+        :func:`simulate.engine.integrate.integrate`.  The saved ``y`` are absolute.
+
+        A member stops where its radius falls below :data:`RADIUS_FLOOR` a*, as in a
+        run (``radius_floor=None`` integrates on).  The same floor also makes the
+        same compiled program as a run's: a floor of ``None`` was a program of its
+        own (five in three engine test files: 2026-12-21).
+        """
+        options.setdefault("radius_floor", RADIUS_FLOOR)
         problem = self.problem
         if L is not None:
             problem = replace(problem, L0=float(L), rate=None)

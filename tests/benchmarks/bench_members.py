@@ -31,7 +31,8 @@ import numpy as np
 from simulate.engine import integrate as here
 from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
-from simulate.runs.runner import RADIUS_FLOOR, build_solver, save_times
+from simulate.runs.runner import build_solver, save_times
+from simulate.runs.solver import RADIUS_FLOOR
 from simulate.scenes.initial import initial_state
 from simulate.scenes.reading import load_scene
 
