@@ -156,7 +156,7 @@ def _traced_once(t, X, problem: Problem):
     # structure and reuses that for every call in a program: a chunk asks for it
     # seven times (diffrax's checks and stage loop, the first step), and each
     # trace of the generated terms cost ~0.1 s (a Fig 3 chunk's tracing 0.67
-    # against 0.81 s).  XLA inlines the call: the program is the same.
+    # against 0.81 s).  XLA inlines the call: the results are bitwise the same.
     grid = problem.grid
     T = problem.terms()
     u, eps, v, A, bad = _fields(X)

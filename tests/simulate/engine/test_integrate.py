@@ -31,6 +31,7 @@ import pytest
 from simulate.engine.integrate import METHODS, batch_size, integrate
 from simulate.engine.jaxconfig import jax, jnp
 from simulate.runs.runner import build_solver
+from simulate.runs.solver import RADIUS_FLOOR
 from simulate.scenes.initial import initial_state
 from simulate.scenes.reading import load_scene
 
@@ -137,6 +138,18 @@ def test_fig3_run_is_within_its_tolerance_at_every_save():
     # small multiple of rtol times the deviation (measured: 0.03 rtol, the
     # deviation being ~0.01)
     assert err < 30 * rtol, err
+
+
+def test_a_tube_integrated_alone_stops_at_the_runs_radius_floor():
+    # Solver.integrate has the run's floor by default (and so a run's program); a
+    # member starting below it stops at once, the other goes on.
+    solver, y0, ts, L = fig3_batch("fd", [0, 1], periods=0.5)
+    y0[1, 0, 7] = (0.5 * RADIUS_FLOOR) ** 2  # A = (a/a*)^2 below the floor's
+    res = solver.integrate(y0, ts, L=L, rtol=1e-4)
+    assert res.status == ["ok", "failed"] and res.message[1] == "radius", res.message
+    assert res.steps[1] == 0 and res.steps[0] > 0
+    on = solver.integrate(y0[1:], ts[:2], L=L, rtol=1e-4, radius_floor=None)
+    assert on.message != ["radius"]
 
 
 @pytest.mark.parametrize("method", ["fd", "spectral"])
