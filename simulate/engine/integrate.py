@@ -392,7 +392,7 @@ def integrate(
     saved = np.ones(M, dtype=int)
     steps = np.zeros(M, dtype=int)
     rejected = np.zeros(M, dtype=int)
-    starts = 0
+    starts = np.zeros(M, dtype=int)  # right-hand sides outside the steps, per member
     t_stop = np.broadcast_to(t_end, (M,)).astype(float)
     stop = X0.copy()
     fixed = dt is not None
@@ -504,7 +504,9 @@ def integrate(
                 obs = jax.tree_util.tree_map(lambda o: o[:, 1:], obs)
             acc, rej = np.asarray(acc), np.asarray(rej)
             wall += _time.perf_counter() - t_clock
-            starts += 1 if fixed else 3  # the solver's first stage; Hairer's two
+            starts += 1  # the solver's first stage
+            if not fixed:  # Hairer's two, only where a member starts
+                starts += 2 * (np.asarray(call_args[7]) <= 0)
             starts += METHODS[method].implicit  # an implicit one's: two chord iterations
             ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
             for i in np.flatnonzero(live):

@@ -245,7 +245,9 @@ def test_the_reported_right_hand_sides_are_the_calls(method):
         return scalar_rhs(t, y, args)
 
     y0 = exact(0.0).reshape(1, 2, 1)
-    res = integrate(counted, y0, np.linspace(0.0, 0.5, 11), method=method, rtol=1e-8)
+    # three chunks: Hairer's estimate runs in the first only, the solver's first
+    # stage in each
+    res = integrate(counted, y0, np.linspace(0.0, 0.5, 11), method=method, rtol=1e-8, chunk=4)
     # the compiled programs were traced with the callback in them, so every
     # evaluation at run time called it once
     jax.effects_barrier()
