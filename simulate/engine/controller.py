@@ -125,14 +125,15 @@ class FieldController(diffrax.AbstractAdaptiveStepSizeController):
             # One right-hand side in a loop, not two in line: it is compiled once
             # (a Fig 3 chunk's XLA compile ~10 % shorter), and runs only where needed.
             k, f0, h0, d1, d2 = carry
-            h = jnp.where(k == 0, 0.0, h0)
-            f = func(terms, t0 + h, y0 + h * f0, args)
             first = k == 0
+            h = jnp.where(first, 0.0, h0)
+            f = func(terms, t0 + h, y0 + h * f0, args)
+            size = _rms(f) / scale
             return (
                 k + 1,
                 jnp.where(first, f, f0),
-                jnp.where(first, guess(_rms(f) / scale), h0),
-                jnp.where(first, _rms(f) / scale, d1),
+                jnp.where(first, guess(size), h0),
+                jnp.where(first, size, d1),
                 jnp.where(first, d2, _rms(f - f0) / scale / h0),
             )
 
