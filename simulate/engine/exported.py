@@ -236,9 +236,7 @@ def compiled(
             if mine not in _PROGRAMS:  # this process's programs, then the disk's
                 with _making(path):
                     new = not path.exists()
-                    exp, out_tree = (
-                        _export(fn, leaves, treedef, static) if new else _load(path)
-                    )
+                    exp, out_tree = _export(fn, leaves, treedef, static) if new else _load(path)
                     lowered = jax.jit(exp.call).lower(*leaves)
                     _PROGRAMS[mine] = (_compile(lowered, options), out_tree)
                     if new:

@@ -506,7 +506,7 @@ def integrate(
             wall += _time.perf_counter() - t_clock
             starts += 1  # the solver's first stage
             if not fixed:  # Hairer's two, only where a member starts
-                starts += 2 * (np.asarray(call_args[7]) <= 0)
+                starts += 2 * (h <= 0)  # the dt0 this chunk was given
             starts += METHODS[method].implicit  # an implicit one's: two chord iterations
             ok_frames = np.isfinite(ys[:, :k].reshape(M, k, -1)).all(axis=-1)
             for i in np.flatnonzero(live):

@@ -18,7 +18,7 @@ from simulate.runs.analysis import (
     wave_size,
 )
 
-__all__ = ["RunResult", "SUMMARY_PERIODS", "run_period"]
+__all__ = ["RunResult", "SUMMARY_PERIODS", "run_period", "last_periods_start"]
 
 
 #: The last periods of a run that :meth:`RunResult.summary` reads.
@@ -29,6 +29,12 @@ def run_period(scene, t: np.ndarray) -> float:
     """The period a run's windows are counted in: the scene's linear period, or,
     for a scene without one (a stable tube), a tenth of the run's times ``t``."""
     return scene.period_s or (t[-1] - t[0]) / 10
+
+
+def last_periods_start(scene, t: np.ndarray, periods: float) -> float:
+    """The time ``periods`` run periods (:func:`run_period`) before the end of ``t``,
+    a hair earlier, so that round-off keeps the frame at exactly that time."""
+    return float(t[-1] - periods * run_period(scene, t) * (1 + 1e-9))
 
 
 @dataclass

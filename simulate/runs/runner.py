@@ -33,7 +33,7 @@ from simulate.engine.grids import FDGrid
 from simulate.engine.integrate import integrate
 from simulate.engine.jaxconfig import jax
 from simulate.engine.vector_field import node_flux, tendencies
-from simulate.runs.result import SUMMARY_PERIODS, RunResult, run_period
+from simulate.runs.result import SUMMARY_PERIODS, RunResult, last_periods_start
 from simulate.runs.sharing import save_times, shared_key
 from simulate.runs.solver import RADIUS_FLOOR, SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
@@ -282,9 +282,8 @@ def run_many(
 def _window_start(scene, t: np.ndarray, periods: float) -> float:
     """The first time of a run's last ``periods`` linear periods (as the summary
     and :class:`~simulate.runs.store.Storage` reckon them), a save earlier."""
-    period = run_period(scene, t)
     step = t[1] - t[0] if len(t) > 1 else 0.0
-    return float(t[-1] - periods * period * (1 + 1e-9) - step)
+    return last_periods_start(scene, t, periods) - step
 
 
 def _observed(res):

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from simulate import filelock
-from simulate.runs.result import run_period
+from simulate.runs.result import last_periods_start
 from simulate.scenes.reading import Scene
 
 __all__ = [
@@ -140,9 +140,7 @@ class Storage:
         t = result.t
         if self.keep == "all" or len(t) < 2:
             return result
-        period = run_period(result.scene, t)
-        # the tolerance keeps the frame at exactly t_end - K periods despite round-off
-        first = int(np.searchsorted(t, t[-1] - self.periods * period * (1 + 1e-9)))
+        first = int(np.searchsorted(t, last_periods_start(result.scene, t, self.periods)))
         first = min(first, len(t) - 2)
         cut = slice(first, None)
         return dataclasses.replace(
