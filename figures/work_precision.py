@@ -11,11 +11,12 @@ What it shows
         mode 1, amplitude 1e-3, 2 periods, 17 frames) against the exact
         dispersion relation (:func:`stability.dispersion`), read from
         the mode's Fourier amplitude by Prony's method (as
-        ``tests/simulate/engine/test_theory.py``).  The amplitude is 1e-3, not the
-        scene's 1e-6, because the error control is relative to the state
-        :math:`A\approx1`: at amplitude 1e-6 an ``rtol`` of 1e-6 allows errors the
-        size of the mode itself.  Its nonlinear shift is of order 1e-6 (measured
-        in the JSON: ``linear_floor``);
+        ``tests/simulate/engine/test_theory.py``).  The amplitude is 1e-4, the
+        numpy engine's protocol (its error control was relative to the state
+        :math:`A\approx1`, so smaller modes needed far tighter ``rtol``); the
+        engine's control is relative to the deviation, so the amplitude no longer
+        sets the stepper's error, only the mode's nonlinear shift, about 1e-5 in
+        the growth rate (measured in the JSON: ``linear_floor``);
     (b) ε(z, t) after 10 periods of a nonlinear run from noise (relative L2 at
         the coarse nodes): the temporal error at n = 128 against the same n at
         ``rtol`` = 1e-11, and the spatial error of an ``n`` sweep (at ``rtol``
@@ -36,8 +37,8 @@ What it shows
     Seeds: 5 for the periodic tube (a one-wave pattern, net flow 5e-14 m³/s),
     0 otherwise; noise on 16 modes (the scenes' 32 do not fit on the coarse
     grids of the ``n`` sweep), so one seed is one field at every n.  The
-    save interval is the scenes' (T/10) in (c) and the end time in (b): the
-    stepper clips its steps to the save times.
+    save interval is the scenes' (T/10) in (c) and the end time in (b); saves
+    are read from the steps' dense output, so they do not shorten the steps.
 
 Command
     ``python figures/work_precision.py`` runs everything (``--repeat 3`` runs
@@ -50,8 +51,9 @@ Command
     its own wall time, machine, load and commit.
 
 Runtime
-    Full: see ``total_wall_s`` in the JSON (about 15 min on the shared
-    2-core machine).  ``--quick``: about 15 s.
+    Full: see ``total_wall_s`` in the JSON (about 4 min on the 2-core
+    machine, compiling included).  ``--quick``: about 15 s with its programs
+    on disk.
 """
 
 from __future__ import annotations
