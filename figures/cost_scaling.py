@@ -31,21 +31,22 @@ What it shows
     passes over all points, each run's wall time without its compilation; the
     machine's load before and after each run is in its record.  Exponents are fitted
     (least squares in log-log) over the last three points of each sweep, where
-    the fixed per-call overhead (about 0.4 ms, Python and numpy dispatch) matters
-    least; with the cut-off n goes to 65536 to reach the arithmetic's own scaling.
+    the fixed per-call overhead (0.01 ms finite volumes, 0.06 ms spectral: the
+    compiled loop's kernels) matters least; with the cut-off n goes to 65536 to
+    reach the arithmetic's own scaling.
 
 Command
     ``python figures/cost_scaling.py`` writes ``cost_scaling.json`` and
     ``cost_scaling.png``/``.pdf`` beside this script and prints the fitted
     exponents; ``--plot-only`` redraws from the JSON; ``--quick`` (small n,
     1 repeat) checks the plumbing for the tests; ``--resolve-only`` runs the
-    sweeps without the cut-off alone (``python figures/cost_scaling.py
-    --resolve-only -o figures/cost_scaling_resolve.png``).
+    sweeps without the cut-off alone (with ``-o`` to keep the full run's files).
 
 Runtime
-    Full: ``total_wall_s`` in the JSON (a few minutes on the shared 2-core
-    machine); ``--quick``: about 35 s from empty caches (compiling its nine
-    programs is most of it), 5 s with the programs on disk.
+    Full: ``total_wall_s`` in the JSON (3.5 min on the 2-core machine with
+    its programs on disk, about 6 min compiling them); ``--quick``: about
+    35 s from empty caches (compiling its nine programs is most of it), 5 s
+    with the programs on disk.
 """
 
 from __future__ import annotations
@@ -170,7 +171,9 @@ def _record(
         "rejected_per_period": work["rejected"] / P,
         "nfev_per_period": work["nfev"] / P,
         "wall_per_rhs_s": wall / work["nfev"],
-        "solve_iterations_per_rhs": work.get("solve_iterations", 0) / work["nfev"],
+        # the engine reports the stress solve's mean iterations per solve (counted
+        # at the saved frames; 0 for the direct finite-volume solve)
+        "solve_iterations": work.get("solve_iterations", 0.0),
         "load_start": loads[0],
         "load_end": loads[1],
     }
@@ -446,14 +449,13 @@ def report(data: dict) -> str:
             f"wall/period {fmt(f['wall_per_period'])}  wall/RHS {fmt(f['wall_per_rhs'])}  "
             f"RHS/period {fmt(f['nfev_per_period'])}  over {f['range']}"
         )
-    lines.append("wall per RHS call [ms] (spectral solve iterations per call) at rtol 1e-6:")
+    lines.append("wall per RHS call [ms] (spectral solve iterations per solve) at rtol 1e-6:")
     for sweep in ("n", "length"):
         for m, reg, st in STYLE:
             rs = _series(data, sweep, m, reg, RTOLS[1], st)
             if rs:
                 cells = [
-                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} "
-                    f"({r['solve_iterations_per_rhs']:.1f})"
+                    f"{r['n']}: {1e3 * r['wall_per_rhs_s']:.2f} ({r['solve_iterations']:.1f})"
                     for r in rs
                 ]
                 lines.append(f"  {sweep:6s} {m:8s} {reg:7s} {st:8s} " + ", ".join(cells))
