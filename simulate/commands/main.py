@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import importlib
 import json
 import os
@@ -162,7 +163,10 @@ def _print_summary(summary: dict, as_json: bool) -> None:
         print(f"{key:>28}: {value}")
 
 
-def _interrupt(signum, frame):
+def _interrupt(stop, signum, frame):
+    # the flag stops the engine at its chunk's end even where the exception below
+    # is raised inside a finalizer, which prints and drops it
+    stop.set()
     raise KeyboardInterrupt
 
 
@@ -199,9 +203,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"simulate: error: {exc}", file=sys.stderr)
         return 2
     failure = None
-    # SIGTERM (a cluster's time limit) as Ctrl-C: the engine stops at the end of
+    # Ctrl-C and SIGTERM (a cluster's time limit): the engine stops at the end of
     # its chunk and the run keeps what it had computed (status "interrupted")
-    signal.signal(signal.SIGTERM, _interrupt)
+    from simulate.engine.integrate import STOP
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, functools.partial(_interrupt, STOP))
     try:
         result = run(scene, progress=not args.quiet)
     except InitialStateError as exc:

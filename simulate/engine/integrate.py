@@ -52,6 +52,7 @@ fixed (``t0 + j dt``) and not controlled.
 from __future__ import annotations
 
 import importlib
+import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -70,7 +71,14 @@ if TYPE_CHECKING:
 # is traced, not here: a process whose programs come from the store of exported
 # programs (simulate.engine.exported) runs without it.
 
-__all__ = ["METHODS", "Method", "Integration", "integrate"]
+__all__ = ["METHODS", "Method", "Integration", "integrate", "STOP"]
+
+#: Set by a signal handler (``simulate run``'s, for SIGINT and SIGTERM) to stop every
+#: solve of the process at the end of its chunk, as a Ctrl-C does.  A flag beside the
+#: handler's ``KeyboardInterrupt``, because Python runs a handler between any two
+#: bytecodes, finalizers included, and an exception raised in a finalizer is printed
+#: and dropped ("Exception ignored in ..."): the run would go on to its end.
+STOP = threading.Event()
 
 
 @dataclass(frozen=True)
@@ -540,6 +548,8 @@ def integrate(
             i0 = i1
             if progress is not None:
                 progress(float(t_rows[0, i1]))
+            if STOP.is_set():
+                raise KeyboardInterrupt
             if not live.any():
                 break
     except KeyboardInterrupt:

@@ -62,6 +62,27 @@ def test_an_interrupted_run_keeps_its_frames_and_continues_to_the_same_state(tmp
     assert err < 1e-3, err
 
 
+def test_a_signal_whose_exception_was_dropped_still_stops_the_run(monkeypatch):
+    """The command's handler sets ``STOP`` and raises; Python drops an exception
+    raised inside a finalizer, so the flag alone must stop the run at the chunk's
+    end (here the handler's flag without its exception, after the first chunk)."""
+    import simulate.engine.integrate as I
+
+    real = I.integrate
+
+    def flagged_after_one_chunk(*args, **kwargs):
+        return real(*args, **{**kwargs, "progress": lambda t: I.STOP.set()})
+
+    monkeypatch.setattr("simulate.runs.runner.integrate", flagged_after_one_chunk)
+    try:
+        with pytest.raises(RunFailed) as info:
+            run(load_scene("fig3", SETS))
+    finally:
+        I.STOP.clear()
+    part = info.value.result
+    assert part.status == "interrupted" and len(part.t) == I.CHUNK + 1
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
     out = tmp_path / "int.npz"
