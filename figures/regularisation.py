@@ -43,8 +43,9 @@ Command
     ``--out DIR`` writes elsewhere; ``--workers N`` (default 2).
 
 Runtime
-    About 10 minutes on two cores (2 workers, 78 runs; measured 584 s on a
-    shared machine); ``--quick`` about 8 s; ``--plot-only`` about 3 s.
+    34 s on two quiet cores (2 workers, 78 runs, programs compiled as they
+    come; 584 s on the numpy engine under load); ``--quick`` about 8 s;
+    ``--plot-only`` about 3 s.
 """
 
 from __future__ import annotations
