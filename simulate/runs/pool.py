@@ -187,11 +187,20 @@ class _Pool:
         if not kill:
             self.executor.shutdown(wait=True)
             return
+        # The executor's manager thread closes its wake-up pipe as it ends, and at
+        # interpreter exit Python 3.11 writes to that pipe without its lock
+        # (concurrent.futures.process._python_exit): an exit during the close
+        # printed "Exception ignored in: <module 'threading'>" and a traceback after
+        # an interrupted ensemble.  So the thread is waited for below; its
+        # reference is taken first, as shutdown drops it.
+        manager = getattr(self.executor, "_executor_manager_thread", None)
         self.executor.shutdown(wait=False, cancel_futures=True)
         for process in self.processes:
             process.kill()
         for process in self.processes:
             process.join(timeout=5)
+        if manager is not None:
+            manager.join(timeout=5)
 
 
 def _death(code: int) -> str:

@@ -481,3 +481,23 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
         f"{stored_before} of {seeds} runs finished before the last rerun, none lost or "
         f"rewritten; no process left after any kill"
     )
+
+
+def test_a_pool_killed_mid_task_has_its_manager_thread_ended():
+    """After ``close(kill=True)`` (an interrupted ensemble) the executor's manager
+    thread has ended, so the interpreter's exit does not race it for the wake-up pipe
+    (CPython 3.11 writes to it unlocked; a clean-clone CI run printed "Exception
+    ignored" and a traceback after an interrupted ensemble).  Without the wait the
+    thread was still alive here in 3 of 3 runs."""
+    from simulate.runs.pool import _Pool
+
+    pool = _Pool(1)
+    future = pool.submit(0, time.sleep, (60.0,))
+    deadline = time.monotonic() + HUNG_S
+    while not future.running() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert future.running()
+    manager = pool.executor._executor_manager_thread  # shutdown drops the reference
+    pool.close(kill=True)
+    assert not manager.is_alive()
+    assert all(not p.is_alive() for p in pool.processes)
