@@ -8,7 +8,7 @@ What it shows
 
     (a) the growth rate :math:`\operatorname{Re}s` and the angular frequency
         :math:`\operatorname{Im}s` of one linear mode (scene ``mode``: L = λ_lin,
-        mode 1, amplitude 1e-3, 2 periods, 17 frames) against the exact
+        mode 1, amplitude 1e-4, 2 periods, 17 frames) against the exact
         dispersion relation (:func:`stability.dispersion`), read from
         the mode's Fourier amplitude by Prony's method (as
         ``tests/simulate/engine/test_theory.py``).  The amplitude is 1e-4, the
