@@ -207,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     # its chunk and the run keeps what it had computed (status "interrupted")
     from simulate.engine.integrate import STOP
 
+    STOP.clear()  # an earlier interrupted run in this process (main() called in-process)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, functools.partial(_interrupt, STOP))
     try:

@@ -83,6 +83,31 @@ def test_a_signal_whose_exception_was_dropped_still_stops_the_run(monkeypatch):
     assert part.status == "interrupted" and len(part.t) == I.CHUNK + 1
 
 
+def test_a_later_command_in_the_same_process_is_not_stopped(tmp_path):
+    """``STOP`` outlives the run it stopped; ``main()`` called again in-process (a
+    notebook, a test) clears it, or every later run would stop after one chunk."""
+    import simulate.engine.integrate as I
+    from simulate.commands.main import main
+
+    out = tmp_path / "again.npz"
+    I.STOP.set()  # as the handler of an earlier, interrupted command left it
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        code = main(["run", "fig3", "-o", str(out), "--quiet", *_sets(SETS)])
+    finally:
+        I.STOP.clear()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    assert code == 0
+    with np.load(out) as data:
+        assert json.loads(str(data["meta"]))["status"] == "ok"
+        assert len(data["t"]) > I.CHUNK + 1  # past the first chunk
+
+
+def _sets(overrides):
+    return [arg for o in overrides for arg in ("--set", o)]
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
     out = tmp_path / "int.npz"
