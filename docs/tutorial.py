@@ -24,8 +24,9 @@
 # 5. the travelling-wave branch and where it loses stability.
 #
 # Run it as a script, `python docs/tutorial.py [--quick] [--out DIR]` (`--quick`:
-# short runs and a coarse branch, under a minute; the pictures go to `DIR`,
-# default a new temporary folder), or open it as a notebook with jupytext
+# short runs and a coarse branch, under a minute; without it, about two CPU-minutes,
+# the ensemble on all cores; the pictures go to `DIR`, default a new temporary
+# folder), or open it as a notebook with jupytext
 # (`jupytext --to notebook docs/tutorial.py`, or "Open as notebook" in
 # JupyterLab with the jupytext extension).  The API reference is built with
 # `python -m sphinx -W -b html docs/api docs/api/_build`.
@@ -126,7 +127,7 @@ print(result)
 for key in ("wave_size_m", "wave_size_over_lambda_lin", "period_s", "pattern", "max_abs_eps"):
     print(f"run {key} = {result.summary[key]!r}")
 result.plot(OUT / "run.png")
-result.save(OUT / "run.npz")  # the file `simulate run -o` writes; simulate.load_result reads it
+result.save(OUT / "run.npz", overwrite=True)  # `simulate run -o`; simulate.load_result reads it
 
 # %% [markdown]
 # `result.t`, `result.z` and `result.eps` (shape `(len(t), len(z))`) are numpy

@@ -10,6 +10,7 @@ by default)::
     s = stability.dispersion([884.0, 2e3])    # s_+-(k), shape (len(k), 2), 1/s
     d = stability.compute_phase_diagram(quick=True)
     d.counts(); d.plot("fig1b.png")           # Fig 1B: its data, and its picture
+    modes = stability.network_modes(network)  # a network's long-wave modes (stability.network)
 
 Each also takes ``coupling="integrated"`` and ``scene="my_scene.toml"``.
 The modules below hold the work: :mod:`stability.model` (the equations in
@@ -28,10 +29,21 @@ __all__ = [
     "PARAMETER_NAMES",
     "Analysis",
     "Model",
+    "NetworkMode",
     "ParameterError",
     "Parameters",
     "PhaseDiagram",
     "analyse",
     "compute_phase_diagram",
     "dispersion",
+    "network_modes",
 ]
+
+
+def __getattr__(name: str):
+    # The network spectrum imports scipy: loaded when first asked for (PEP 562).
+    if name in ("network_modes", "NetworkMode"):
+        from . import network
+
+        return getattr(network, name)
+    raise AttributeError(f"module 'stability' has no attribute {name!r}")

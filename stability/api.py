@@ -11,10 +11,14 @@ that take the parameters as keywords, the way the command line takes
     >>> stability.dispersion([884.0, 2000.0]).shape
     (2, 2)
 
-Every function also takes ``scene=``, the path of a ``simulate`` scene file
-(or its data as a mapping, as ``simulate`` records it in a run's ``meta``):
-its ``[parameters]``, ``[model] coupling`` and ``[effects]`` are read with
-:mod:`tomllib`, nothing else, so that this package never imports ``simulate``.
+Every function also takes ``scene=``: a scene file, the name of a shipped
+scene (``"hill"``), or a scene's data as a mapping (as ``simulate`` records it
+in a run's ``meta``).  Scenes are read by ``simulate``'s reader
+(:func:`simulate.scenes.reading.load_scene`), so that both commands accept the
+same scenes and refuse the same mistakes; it is imported only when a scene is
+given.  The theory (:mod:`stability.model`, :mod:`stability.linear`,
+:mod:`stability.spectrum`, :mod:`stability.closed_forms`,
+:mod:`stability.phase_diagram`, ...) never imports ``simulate`` or JAX.
 Keywords override the scene's parameters; ``coupling`` overrides its coupling.
 
 Bad input raises :class:`ValueError` (:class:`~stability.parameters.ParameterError`
@@ -23,7 +27,6 @@ for parameters) whose one-line message names the parameter, argument or file.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -31,8 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from .laws import LawError
-from .model import COUPLINGS, EFFECTS, Model, model_from_table
-from .parameters import ParameterError, Parameters
+from .model import COUPLINGS, Model, model_from_table
+from .parameters import Parameters
 from .spectrum import Spectrum
 
 __all__ = ["Analysis", "analyse", "compute_phase_diagram", "dispersion", "resolve"]
@@ -76,40 +79,18 @@ class Analysis(Spectrum):
         return asdict(self)
 
 
-def _read_scene(scene: str | Path | Mapping) -> tuple[dict, Mapping, frozenset[str], str]:
-    """``(parameters, [model] table, effects, where)`` of a scene file or scene data."""
+def _scene(scene: str | Path | Mapping):
+    """The validated ``simulate`` scene of a file, shipped name or mapping."""
+    # simulate's reader and rules, imported here only: the theory does not need them
+    from simulate.scenes.reading import load_scene, scene_from_dict
+
     if isinstance(scene, Mapping):
-        data, where = scene, "scene"
-    elif isinstance(scene, str | Path):
-        path = Path(scene)
-        where = str(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise ValueError(f"scene {where!r}: cannot read it ({exc.strerror or exc})") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"scene {where!r} is not TOML: {exc}") from None
-    else:
-        raise ValueError(f"scene must be a path or a mapping, got {type(scene).__name__}")
-
-    def table(name: str) -> Mapping:
-        value = data.get(name, {})
-        if not isinstance(value, Mapping):
-            raise ValueError(f"scene {where!r}: [{name}] must be a table")
-        return value
-
-    params = dict(table("parameters"))
-    model = table("model")
-    effects = table("effects")
-    for name, on in effects.items():
-        if name not in EFFECTS:
-            raise ValueError(
-                f"scene {where!r}: unknown effect {name!r}; known: {', '.join(EFFECTS)}"
-            )
-        if not isinstance(on, bool):
-            raise ValueError(f"scene {where!r}: [effects] {name} must be true or false, got {on!r}")
-    chosen = frozenset(e for e in EFFECTS if effects.get(e, True))
-    return params, model, chosen, where
+        return scene_from_dict(scene, "scene")
+    if isinstance(scene, str | Path):
+        return load_scene(scene)
+    raise ValueError(
+        f"scene must be a path, a shipped scene's name or a mapping, got {type(scene).__name__}"
+    )
 
 
 def resolve(
@@ -122,7 +103,8 @@ def resolve(
     coupling
         ``"local"`` or ``"integrated"``; default: the scene's, else ``"local"``.
     scene
-        A scene file (or scene data): its parameters, coupling and effects.
+        A scene file, a shipped scene's name, or scene data: its parameters,
+        coupling, effects and laws.
     **params
         Parameter values (SI), overriding the scene's; see
         :class:`~stability.parameters.Parameters` for the names.
@@ -131,28 +113,30 @@ def resolve(
     ------
     ValueError
         For an unknown or non-physical parameter, an unknown coupling or a bad
-        scene; the message names it.
+        scene (a :class:`~simulate.scenes.reading.SceneError` naming the file and
+        the key); the message names it.
     """
-    base: dict = {}
+    parameters = Parameters.from_mapping(params)  # the keywords' own errors first
     if scene is None:
-        parameters = Parameters.from_mapping(params)
+        if coupling is not None and coupling not in COUPLINGS:
+            raise ValueError(f"unknown coupling {coupling!r}; known: {', '.join(COUPLINGS)}")
         return parameters, Model(coupling=coupling or "local")
-    base, table, effects, where = _read_scene(scene)
-    try:
-        Parameters.from_mapping(base)
-    except ParameterError as exc:
-        raise ParameterError(f"scene {where!r}: [parameters] {exc}") from None
-    parameters = Parameters.from_mapping(base | params)
-    chosen = coupling if coupling is not None else table.get("coupling") or "local"
+    # The scene as written obeys every rule of simulate's; the keywords and the
+    # coupling then change the theory's input only (the scene need not be runnable
+    # with them: a stable parameter set has no linear period to time a run in).
+    loaded = _scene(scene)
+    if not params and coupling in (None, loaded.coupling):
+        return loaded.parameters, loaded.model
+    parameters = loaded.parameters.replace(**params)
+    laws = {"laws": dict(loaded.laws.given), "constants": dict(loaded.laws.constants)}
+    chosen = coupling or loaded.coupling
     if chosen not in COUPLINGS:
-        known = ", ".join(COUPLINGS)
-        raise ValueError(
-            f"scene {where!r}: [model] coupling must be one of {known}, got {chosen!r}"
-        )
+        raise ValueError(f"unknown coupling {chosen!r}; known: {', '.join(COUPLINGS)}")
     try:
-        return parameters, model_from_table(table, chosen, effects, parameters.as_dict())
+        model = model_from_table(laws, chosen, loaded.effects, parameters.as_dict())
     except LawError as exc:
-        raise ValueError(f"scene {where!r}: {exc}") from None
+        raise ValueError(f"{loaded.name}: {exc}") from None
+    return parameters, model
 
 
 def analyse(

@@ -28,24 +28,18 @@ from typing import Any
 from . import identities
 from . import text as txt
 from .api import Analysis
-from .parameters import PARAMETER_NAMES, ParameterError, Parameters, parse_assignments
+from .parameters import (
+    PARAMETER_NAMES,
+    PARAMETER_UNITS,
+    ParameterError,
+    Parameters,
+    parse_assignments,
+)
+from .pipes import quiet_on_closed_pipe
 
 __all__ = ["main"]
 
 _PROG = "stability"
-#: Unit and meaning of each parameter, for the report.
-_DESCRIPTION = {
-    "mu": ("Pa s", "cytoplasm viscosity"),
-    "a": ("m", "equilibrium radius a*"),
-    "E": ("Pa", "elastic modulus"),
-    "eta": ("Pa s", "wall viscosity"),
-    "kappa": ("Pa", "non-linear elasticity"),
-    "sigma0": ("Pa", "active tension"),
-    "D": ("m^2/s", "diffusivity"),
-    "d_c": ("m/s", "capture rate"),
-    "eps_c": ("-", "stretch scale of release"),
-    "eps_sigma": ("-", "stretch scale of fibre overlap"),
-}
 
 
 class UsageError(ValueError):
@@ -64,14 +58,11 @@ def _inputs(args: argparse.Namespace):
         return Parameters.from_mapping(given), Model(coupling=args.coupling or "local")
     from .api import resolve
 
-    path = args.scene
-    if not path.endswith(".toml") and "/" not in path:
-        raise UsageError(f"--scene {path!r}: give a scene file's path (ending in .toml)")
     try:
-        return resolve(args.coupling, path, **given)
+        return resolve(args.coupling, args.scene, **given)
     except ParameterError:
         raise
-    except ValueError as exc:
+    except ValueError as exc:  # simulate's SceneError: the file or override and the key
         raise UsageError(str(exc)) from None
 
 
@@ -156,7 +147,7 @@ def cmd_report(args: argparse.Namespace, params: Parameters) -> int:
     for name in PARAMETER_NAMES:
         value = getattr(params, name)
         mark = "" if value == getattr(default, name) else "   (changed)"
-        unit, meaning = _DESCRIPTION[name]
+        unit, meaning = PARAMETER_UNITS[name]
         lines.append(f"  {name:<10}= {value:<12.6g} {unit:<6} {meaning}{mark}")
     if not model.laws.is_paper:
         lines += ["", "Model variant (laws that differ from the paper's)"]
@@ -309,10 +300,12 @@ def cmd_phase_diagram(args: argparse.Namespace, params: Parameters) -> int:
 def _symbolic_payload(exprs: dict) -> dict[str, Any]:
     import sympy as sp
 
-    return {
+    out: dict[str, Any] = {
         name: None if e is None else {"latex": sp.latex(e), "sympy": sp.sstr(e)}
         for name, e in exprs.items()
     }
+    out["symbols"] = {str(symbol): meaning for symbol, meaning in symbol_legend(exprs).items()}
+    return out
 
 
 def _symbolic_lines(exprs: dict) -> list[str]:
@@ -323,7 +316,29 @@ def _symbolic_lines(exprs: dict) -> list[str]:
         lines.append(f"{name}:")
         body = "  (does not exist for this model)" if e is None else sp.pretty(e, num_columns=100)
         lines += ["  " + row for row in body.splitlines()] + [""]
+    lines.append("where")
+    for symbol, meaning in symbol_legend(exprs).items():
+        lines.append(f"  {sp.pretty(symbol):<6} {meaning}")
     return lines
+
+
+def symbol_legend(exprs: dict) -> dict:
+    """Each symbol of ``exprs``, with what it stands for (name, unit, option)."""
+    from .model import SYMBOLS
+
+    names = {symbol: name for name, symbol in SYMBOLS.items()}
+    used = set().union(*(e.free_symbols for e in exprs.values() if e is not None))
+    out = {}
+    for symbol in sorted(used, key=str):
+        if symbol in names:
+            unit, meaning = PARAMETER_UNITS[names[symbol]]
+            text = f"{meaning} [{unit}] (--param {names[symbol]})"
+        elif str(symbol) == "A":
+            text = "sigma0/eps_sigma - E [Pa], the net destabilising stress (> 0 for instability)"
+        else:
+            text = str(symbol)
+        out[symbol] = text
+    return out
 
 
 # ----------------------------------------------------------------------
@@ -348,9 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     common.add_argument(
         "--scene",
-        metavar="FILE",
+        metavar="SCENE",
         help="take parameters, coupling, effects and model laws ([model.laws]) from a"
-        " scene file; --param and --coupling override it",
+        " scene file or a shipped scene (simulate scenes); --param and --coupling override it",
     )
     common.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -393,11 +408,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="a coarse 40x40 grid")
     p.add_argument("--n", type=int, default=None, help="grid points per axis (default 150)")
     p.set_defaults(run=cmd_phase_diagram)
+    from .network.cli import add_parser as add_network_parser
+
+    add_network_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``stability``; returns the exit status (2 for bad input)."""
+    """Run ``stability``; returns the exit status (2 for bad input, 141 when the
+    output's reader has gone: :mod:`stability.pipes`)."""
+    return quiet_on_closed_pipe(lambda: _main(argv))
+
+
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         params, args.model = _inputs(args)

@@ -51,6 +51,7 @@ __all__ = [
     "Laws",
     "LawError",
     "PAPER_LAWS",
+    "names_in",
     "parse_law",
 ]
 
@@ -106,6 +107,16 @@ _BINARY = {
 }
 #: The largest constant exponent: exact rationals make ``9**9**9`` a huge integer.
 MAX_EXPONENT = 64
+
+
+def names_in(text: str) -> set[str]:
+    """The names an expression ``text`` uses (variables, parameters, constants,
+    functions); empty for a text that is not an expression (parse it for the error)."""
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError:
+        return set()
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
 
 
 def parse_law(text: str, names: Mapping[str, sp.Expr]) -> sp.Expr:
@@ -233,11 +244,7 @@ class Laws:
         unused = set(dict(self.constants))
         for law, text in self.given:
             self.expression(law, coupling)  # raises on a bad text
-            unused -= {
-                n.id
-                for n in ast.walk(ast.parse(text.strip(), mode="eval"))
-                if isinstance(n, ast.Name)
-            }
+            unused -= names_in(text)
         if unused:
             raise LawError(f"constants.{sorted(unused)[0]}: not used by any law")
 

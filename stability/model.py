@@ -57,6 +57,7 @@ __all__ = [
     "t",
     "validate_effects",
     "model_from_table",
+    "field_symbols",
 ]
 
 #: Every physical term that can be switched.
@@ -96,6 +97,13 @@ _g = sp.Function("g")(z, t)
 _p_c = sp.Symbol("p_c", positive=True)
 #: The squared flow speed scaled by the cross-section, the dispersivity's variable.
 V2 = sp.Symbol("v2", nonnegative=True)
+
+
+def field_symbols() -> dict[str, sp.Expr]:
+    """The model's fields as sympy functions of ``(z, t)``: ``a``, ``C`` (the paper's
+    variables) and ``epsilon``, ``g`` (the solvers'), for equations built on the
+    model (:mod:`stability.tracer`)."""
+    return {"a": _a, "C": _C, "epsilon": _eps, "g": _g}
 
 
 def validate_effects(effects: Iterable[str]) -> frozenset[str]:
@@ -151,14 +159,12 @@ class Model:
     # The paper's statement, in a(z, t) and C(z, t).
     # ------------------------------------------------------------------
     @cached_property
-    def paper_equations(self) -> tuple[sp.Expr, sp.Expr]:
-        """Residuals (volume, chemical) of the model in the paper's variables.
-
-        Each residual is ``lhs - rhs`` of the printed equation, so a solution
-        makes both vanish.
-        """
+    def mean_velocity(self) -> sp.Expr:
+        r"""The cross-section's mean flow speed :math:`\bar u=-\frac{a^2}{8\mu}
+        \partial_z(\sigma_c+\sigma_e)` in the paper's variables :math:`a(z,t)`,
+        :math:`\mathcal C(z,t)` (lubrication)."""
         S = SYMBOLS
-        a_s, mu, D = S["a"], S["mu"], S["D"]
+        a_s, mu = S["a"], S["mu"]
         C_s = sp.pi * a_s**2 * _p_c / S["d_c"]  # uniform state
         eps = (_a - a_s) / a_s
         sigma_e = self.law("elastic", eps) + S["eta"] * sp.diff(eps, t)
@@ -167,7 +173,19 @@ class Model:
         else:
             activation = (_C / (sp.pi * _a**2)) / (C_s / (sp.pi * a_s**2))
         sigma_c = S["sigma0"] * self.law("activation", activation) * self.law("softening", eps)
-        u = -(_a**2) / (8 * mu) * sp.diff(sigma_c + sigma_e, z)
+        return -(_a**2) / (8 * mu) * sp.diff(sigma_c + sigma_e, z)
+
+    @cached_property
+    def paper_equations(self) -> tuple[sp.Expr, sp.Expr]:
+        """Residuals (volume, chemical) of the model in the paper's variables.
+
+        Each residual is ``lhs - rhs`` of the printed equation, so a solution
+        makes both vanish.
+        """
+        S = SYMBOLS
+        a_s, D = S["a"], S["D"]
+        eps = (_a - a_s) / a_s
+        u = self.mean_velocity
         volume = sp.diff(_a**2, t) + sp.diff(_a**2 * u, z)
 
         release = _p_c * self.law("release", eps)

@@ -27,7 +27,13 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-__all__ = ["Parameters", "PARAMETER_NAMES", "ParameterError", "parse_assignments"]
+__all__ = [
+    "PARAMETER_NAMES",
+    "PARAMETER_UNITS",
+    "ParameterError",
+    "Parameters",
+    "parse_assignments",
+]
 
 
 class ParameterError(ValueError):
@@ -84,6 +90,20 @@ class Parameters:
 
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Parameters))
+
+#: The unit and meaning of each parameter (``stability report``'s table, the scene keys' page).
+PARAMETER_UNITS: dict[str, tuple[str, str]] = {
+    "mu": ("Pa s", "cytoplasm viscosity"),
+    "a": ("m", "equilibrium radius a*"),
+    "E": ("Pa", "elastic modulus"),
+    "eta": ("Pa s", "wall viscosity"),
+    "kappa": ("Pa", "non-linear elasticity"),
+    "sigma0": ("Pa", "active tension"),
+    "D": ("m^2/s", "diffusivity"),
+    "d_c": ("m/s", "capture rate"),
+    "eps_c": ("-", "stretch scale of release"),
+    "eps_sigma": ("-", "stretch scale of fibre overlap"),
+}
 
 
 def _unknown_message(name: str) -> str:

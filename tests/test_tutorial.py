@@ -1,4 +1,5 @@
-"""``docs/tutorial.py --quick`` runs, draws its pictures, and prints the linear theory's numbers.
+"""``docs/tutorial.py`` runs as a script: ``--quick`` draws its pictures and prints the
+linear theory's numbers; the full tutorial runs its ensemble on the pool's workers.
 
 The tutorial is a script in ``# %%`` cells (jupytext's percent format); here
 it runs as a script, as CI would run a notebook, in its quick form (about 20 s
@@ -96,3 +97,21 @@ def test_the_variant_cell_derives_the_variants_own_period(tutorial):
     # 12 quick periods on 64 points from noise: the run's period within 5 % of the
     # variant's linear one (measured 1.5 %), and far from the paper's (14 % off).
     assert abs(run_period / hill.period_s - 1) < 0.05
+
+
+def test_the_full_tutorial_runs_as_a_script_with_workers(tmp_path):
+    # Not --quick: the ensemble cell runs on the pool's workers (all cores), which
+    # must not run the script again (it has no `if __name__ == "__main__":`).
+    # About 2 CPU-minutes (5 min wall on two cores at load 9).
+    proc = subprocess.run(
+        [sys.executable, str(TUTORIAL), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=HUNG_S,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.count("pictures go to") == 1, "the script ran more than once"
+    runs = simulate.load_runs(tmp_path / "ensemble")
+    assert len(runs) == 16 and all(e["status"] == "ok" for e in runs.entries)
+    assert all((tmp_path / name).is_file() for name in PICTURES)

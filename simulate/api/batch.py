@@ -171,17 +171,12 @@ class Runs:
             from :meth:`counts` (the bars of :meth:`plot`); ``(0, 0, 1)`` each
             when no run has a class (a tube that is not periodic).
         """
-        from simulate.runs.analysis import wilson_interval
+        from simulate.runs.analysis import class_shares
 
-        counts = self.counts()
-        n = sum(counts.values())
-        out = {}
-        for c, k in counts.items():
-            share = k / n if n else 0.0
-            low, high = wilson_interval(k, n)
-            # the bounds of a count of 0 or n are the share itself only up to round-off
-            out[c] = (share, min(low, share), max(high, share))
-        return out
+        classes = [
+            (e.get("summary") or {}).get("pattern") for e in self.entries if e["status"] == "ok"
+        ]
+        return {c: (share, low, high) for c, (_, share, low, high) in class_shares(classes).items()}
 
     def plot(self, path: str | Path | None = None):
         """The picture of ``simulate plot DIR``: class shares, wave sizes, a few kymographs.

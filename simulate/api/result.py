@@ -110,6 +110,26 @@ class Result:
         return self.record.scene
 
     @property
+    def network(self):
+        """A network run's :class:`stability.network.Network` (None for a tube)."""
+        return self.record.scene.network
+
+    @property
+    def edge(self) -> np.ndarray | None:
+        """A network run: the edge of each cell (column of :attr:`eps`), else None."""
+        return self.record.edge
+
+    @property
+    def node_eps(self) -> np.ndarray | None:
+        """A network run: the strain at the nodes, shape ``(n_t, nodes)``, else None."""
+        return self.record.node_eps
+
+    @property
+    def node_c(self) -> np.ndarray | None:
+        """A network run: ``c/c*`` at the nodes, shape ``(n_t, nodes)``, else None."""
+        return self.record.node_c
+
+    @property
     def work(self) -> dict:
         """Steps, rejected steps, right-hand-side evaluations, step sizes and wall time."""
         return self.record.work
@@ -126,10 +146,14 @@ class Result:
 
     def __repr__(self) -> str:
         where = f", path={str(self.path)!r}" if self.path else ""
+        net = self.network
+        space = (
+            f"{len(self.z)} nodes" if net is None else f"{len(self.z)} cells on {net.n_edges} edges"
+        )
         return (
             f"Result({self.scene.name!r}, seed={self.scene.initial.seed}, "
-            f"status={self.status!r}, t=[0..{self.t[-1]:.6g}] s in {len(self.t)} saves, "
-            f"{len(self.z)} nodes{where})"
+            f"status={self.status!r}, t=[{self.t[0]:.6g}..{self.t[-1]:.6g}] s "
+            f"in {len(self.t)} saves, {space}{where})"
         )
 
     def _saved(self):
@@ -146,6 +170,11 @@ class Result:
             c=r.c,
             Q=r.Q,
             meta=r.meta(),
+            edge=r.edge,
+            node_eps=r.node_eps,
+            node_c=r.node_c,
+            tracer=r.tracer,
+            node_tracer=r.node_tracer,
         )
 
     def plot(self, path: str | Path | None = None):
@@ -176,12 +205,14 @@ class Result:
             save_figure(fig, path)
         return fig
 
-    def save(self, path: str | Path) -> Path:
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
         """Write the run to ``path``: the ``.npz`` that ``simulate run -o`` writes.
 
         The file is written atomically (a ``.part`` file beside it, then
         renamed) and its folder made if missing; ``.npz`` is appended to a
-        name without it, as numpy does.
+        name without it, as numpy does.  An existing file is replaced only with
+        ``overwrite=True`` (``simulate run --force``), and never the saved run
+        this one started from (``[initial] state``).
 
         Returns
         -------
@@ -190,10 +221,13 @@ class Result:
 
         Raises
         ------
+        FileExistsError
+            If ``path`` exists and ``overwrite`` is false (one line naming it).
         ValueError
-            If ``path`` is a directory or cannot be written (the message names it).
+            If ``path`` is a directory, this run's initial state, or cannot be
+            written (the message names it).
         """
-        from simulate.commands.main import save_result
+        from simulate.commands.main import OutputError, refuse_existing, save_result
 
         path = Path(path)
         if path.suffix != ".npz":
@@ -201,7 +235,20 @@ class Result:
         if path.is_dir():
             raise ValueError(f"save: {str(path)!r} is a directory; give the .npz file to write")
         try:
-            return save_result(self.record, path)
+            refuse_existing(path, force=True, state=self.scene.initial.state)
+        except OutputError:
+            raise ValueError(
+                f"save: {str(path)!r} is this run's initial state ([initial] state); "
+                "save the continued run to another file"
+            ) from None
+        if path.exists() and not overwrite:
+            raise FileExistsError(f"save: {str(path)!r} exists; pass overwrite=True to replace it")
+        try:
+            return save_result(self.record, path, overwrite=overwrite)
+        except FileExistsError:
+            raise FileExistsError(
+                f"save: {str(path)!r} appeared while saving; pass overwrite=True to replace it"
+            ) from None
         except OSError as exc:
             raise ValueError(f"save: cannot write {str(path)!r}: {exc.strerror or exc}") from None
 
@@ -229,32 +276,56 @@ class Result:
         from simulate.runs.store import plain
 
         sc = self.scene
-        field = ("t", "z")
+        network = sc.network is not None
+        field = ("t", "cell") if network else ("t", "z")
         attrs = {
             "name": sc.name,
             "seed": int(sc.initial.seed),
             "status": self.status,
             "message": self.message,
-            "boundary": sc.tube.boundary,
+            "boundary": "network" if network else sc.tube.boundary,
             **({"lambda_lin_m": sc.lambda_lin_m} if sc.lambda_lin_m else {}),
             **({"period_s": sc.period_s} if sc.period_s else {}),
             "scene": json.dumps(plain(sc.to_dict())),
             "summary": json.dumps(plain(self.summary)),
             "work": json.dumps(plain(self.work)),
         }
-        return xr.Dataset(
-            {
-                "eps": (field, self.eps, {"units": "1", "long_name": "radius strain a/a* - 1"}),
-                "c": (field, self.c, {"units": "1", "long_name": "local concentration c/c*"}),
-                "Q": (field, self.Q, {"units": "m^3/s", "long_name": "volume flux"}),
-                "L": ("t", self.L, {"units": "m", "long_name": "tube length"}),
-            },
-            coords={
-                "t": ("t", self.t, {"units": "s", "long_name": "time"}),
-                "z": ("z", self.z, {"units": "m", "long_name": "node position at the last save"}),
-            },
-            attrs=attrs,
-        )
+        data = {
+            "eps": (field, self.eps, {"units": "1", "long_name": "radius strain a/a* - 1"}),
+            "c": (field, self.c, {"units": "1", "long_name": "local concentration c/c*"}),
+            "Q": (field, self.Q, {"units": "m^3/s", "long_name": "volume flux"}),
+            "L": (
+                "t",
+                self.L,
+                {"units": "m", "long_name": "total length" if network else "tube length"},
+            ),
+        }
+        coords = {"t": ("t", self.t, {"units": "s", "long_name": "time"})}
+        if network:
+            data["node_eps"] = (
+                ("t", "node"),
+                self.node_eps,
+                {"units": "1", "long_name": "strain at the nodes"},
+            )
+            data["node_c"] = (
+                ("t", "node"),
+                self.node_c,
+                {"units": "1", "long_name": "c/c* at the nodes"},
+            )
+            coords["z"] = ("cell", self.z, {"units": "m", "long_name": "position along its edge"})
+            coords["edge"] = ("cell", self.edge, {"long_name": "the cell's edge"})
+            coords["node"] = (
+                "node",
+                [str(n) for n in sc.network.nodes],
+                {"long_name": "node name"},
+            )
+        else:
+            coords["z"] = (
+                "z",
+                self.z,
+                {"units": "m", "long_name": "node position at the last save"},
+            )
+        return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def run(scene_or_name: Scene | str | Path, overrides: Overrides = None, progress: bool = False):
@@ -349,5 +420,10 @@ def load_result(path: str | Path) -> Result:
         status=str(meta.get("status", "ok")),
         message=str(meta.get("message", "")),
         work=dict(meta.get("work") or {}),
+        edge=saved.edge,
+        node_eps=saved.node_eps,
+        node_c=saved.node_c,
+        tracer=saved.tracer,
+        node_tracer=saved.node_tracer,
     )
     return Result(record, path)

@@ -10,8 +10,12 @@ three spellings, all equivalent::
 
 Values are numbers, booleans or strings (a string is a TOML string, so
 ``{"numerics.method": "spectral"}``); in the command-line spelling VALUE is
-read as TOML, as on the command line.  An unknown section or key is a
-:class:`~simulate.scenes.reading.SceneError` naming the scene file and the key.
+read as TOML, as on the command line.  ``None`` removes a key, so that it takes
+its default (``{"model.laws.activation": None}``: the paper's law), as
+``--unset`` does; its item is ``"~model.laws.activation"``.  Every key, with its
+unit and default: ``docs/scenes.md``.  An unknown section or key is a
+:class:`~simulate.scenes.reading.SceneError` naming the override (as the
+command line spells it: ``--set tube.lenght=2``) and the key.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -54,6 +59,11 @@ def _toml(key: str, value: object) -> str:
     )
 
 
+def _item(key: str, value: object) -> str:
+    """One override item: ``key=VALUE``, or ``~key`` for ``None`` (remove it)."""
+    return f"~{key}" if value is None else f"{key}={_toml(key, value)}"
+
+
 def override_items(overrides: Overrides) -> tuple[str, ...]:
     """``overrides`` in any spelling of the module docstring, as ``section.key=VALUE`` items.
 
@@ -75,14 +85,14 @@ def override_items(overrides: Overrides) -> tuple[str, ...]:
             if isinstance(value, Mapping):  # {"tube": {"length": 1.5}}
                 if "." in key:
                     raise SceneError(f"overrides: {key!r} is a key, not a section, but has a table")
-                items += [f"{key}.{k}={_toml(f'{key}.{k}', v)}" for k, v in value.items()]
+                items += [_item(f"{key}.{k}", v) for k, v in value.items()]
             elif "." not in key:
                 raise SceneError(
                     f"overrides: {key!r} is not section.key (say 'tube.length'), "
                     "nor a section with a table of keys"
                 )
             else:
-                items.append(f"{key}={_toml(key, value)}")
+                items.append(_item(key, value))
         return tuple(items)
     items = list(overrides)
     for item in items:
@@ -109,7 +119,9 @@ def load_scene(name_or_path: str | Path, overrides: Overrides = None) -> Scene:
     -------
     simulate.scenes.reading.Scene
         The validated scene: SI values, with the linear-theory numbers
-        (``lambda_lin_m``, ``period_s``) it was resolved with.
+        (``lambda_lin_m``, ``period_s``) it was resolved with.  What loading
+        changed on its own (the file's constants that an override of the laws
+        left unused, dropped) is in ``Scene.notes`` and given as a warning.
 
     Raises
     ------
@@ -121,7 +133,14 @@ def load_scene(name_or_path: str | Path, overrides: Overrides = None) -> Scene:
         raise SceneError(
             f"scene: expected a scene name or file, got a {type(name_or_path).__name__}"
         )
-    return _load_scene(name_or_path, override_items(overrides))
+    return _noted(_load_scene(name_or_path, override_items(overrides)))
+
+
+def _noted(scene: Scene) -> Scene:
+    """``scene``, its :attr:`~simulate.scenes.reading.Scene.notes` given as warnings."""
+    for note in scene.notes:
+        warnings.warn(f"{scene.name}: {note}", stacklevel=3)
+    return scene
 
 
 def as_scene(scene: Scene | str | Path, overrides: Overrides = None) -> Scene:
@@ -134,5 +153,7 @@ def as_scene(scene: Scene | str | Path, overrides: Overrides = None) -> Scene:
     """
     if isinstance(scene, Scene):
         items = override_items(overrides)
-        return scene_from_dict(scene.to_dict(), scene.source, overrides=items) if items else scene
+        if not items:
+            return scene
+        return _noted(scene_from_dict(scene.to_dict(), scene.source, overrides=items))
     return load_scene(scene, overrides)

@@ -203,6 +203,8 @@ def travelling_wave(
     start_periods = _number("start_periods", start_periods, 0.0)
     bisect_tol = _number("bisect_tol", bisect_tol, 0.0, 1.0)
     sc = as_scene(scene, overrides)
+    if sc.network is not None:
+        raise ValueError(f"{sc.name}: travelling waves are a tube's; this scene is a network")
     if sc.tube.boundary != "periodic":
         raise ValueError(
             f'{sc.name}: travelling waves need [tube] boundary = "periodic", '

@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 import sys
 
+from simulate.scenes.overrides import add_override_arguments
+
 __all__ = ["configure", "main"]
 
 
@@ -35,9 +37,7 @@ def configure(parser) -> None:
     parser.add_argument(
         "scene", nargs="?", default="fig3", help="scene for parameters and numerics (fig3)"
     )
-    parser.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE"
-    )
+    add_override_arguments(parser)
     parser.add_argument(
         "--lengths",
         default=None,
@@ -82,6 +82,7 @@ def configure(parser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("-o", "--output", help="also write the JSON result to this file")
+    parser.add_argument("--force", action="store_true", help="replace -o if it exists")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -146,6 +147,10 @@ def _periodic_scene(name, overrides):
     from simulate.scenes.reading import load_scene
 
     scene = load_scene(name, overrides)
+    for note in scene.notes:
+        print(f"simulate travelling-wave: note: {note}", file=sys.stderr)
+    if scene.network is not None:
+        raise _BadInput(f"{scene.name}: travelling waves are a tube's; this scene is a network")
     if scene.tube.boundary != "periodic":
         raise _BadInput(
             f'{scene.name}: travelling waves need [tube] boundary = "periodic", '
@@ -156,6 +161,43 @@ def _periodic_scene(name, overrides):
             f"{scene.name}: the uniform state has no oscillatory instability (no lambda_lin)"
         )
     return scene
+
+
+def _check_output(args) -> None:
+    """Refuse, before any work, an ``-o`` that cannot be written or that exists
+    (without ``--force``)."""
+    from pathlib import Path
+
+    from simulate.commands.main import OutputError, check_writable, refuse_existing
+
+    if args.output is None:
+        return
+    try:
+        check_writable(Path(args.output))
+        refuse_existing(Path(args.output), force=args.force)
+    except OutputError as exc:
+        raise _BadInput(str(exc)) from None
+
+
+def _write(args, text: str) -> int:
+    """The JSON result to ``-o``, atomically (its folder made if missing); the exit
+    status: 0, or 1 with one line on stderr if the write failed (the result is
+    still printed)."""
+    from pathlib import Path
+
+    from simulate.runs.store import one_line, write_atomic
+
+    if args.output is None:
+        return 0
+    path = Path(args.output)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, (text + "\n").encode())
+    except OSError as exc:
+        print(f"simulate travelling-wave: error: cannot write {path}: {one_line(exc)}",
+              file=sys.stderr)  # fmt: skip
+        return 1
+    return 0
 
 
 def main(args) -> int:
@@ -189,6 +231,7 @@ def _main_lengths(args) -> int:
         if not 0 < args.bisect_tol < 1:
             raise _BadInput(f"--bisect-tol must be in (0, 1), got {args.bisect_tol}")
         scene = _periodic_scene(args.scene, args.overrides)
+        _check_output(args)
     except (SceneError, _BadInput) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -223,9 +266,7 @@ def _main_lengths(args) -> int:
         print(f"{prog}: failed: {exc}", file=sys.stderr)
         return 1
     text = json.dumps(out, indent=2)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as fh:
-            fh.write(text + "\n")
+    status = _write(args, text)
     if args.json:
         print(text)
     else:
@@ -239,7 +280,7 @@ def _main_lengths(args) -> int:
                 f"(tube lengths {band['stable_length_over_lambda_lin']})"
             )
         print(f"{'branch':>42}: {len(out['branch'])} points")
-    return 0
+    return status
 
 
 def _main_vary(args) -> int:
@@ -276,6 +317,7 @@ def _main_vary(args) -> int:
                 f"--vary {args.vary}: at {name} = {a:g} no oscillatory mode grows "
                 "(start where the wave exists)"
             )
+        _check_output(args)
     except (SceneError, _BadInput) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -295,9 +337,7 @@ def _main_vary(args) -> int:
         return 1
     out["length_over_lambda_lin"] = L / lam  # in the scene's lambda_lin as given
     text = json.dumps(out, indent=2)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as fh:
-            fh.write(text + "\n")
+    status = _write(args, text)
     if args.json:
         print(text)
     else:
@@ -305,4 +345,4 @@ def _main_vary(args) -> int:
             if key != "branch":
                 print(f"{key:>32}: {value}")
         print(f"{'branch':>32}: {len(out['branch'])} points")
-    return 0
+    return status

@@ -4,9 +4,12 @@ Both grids give :mod:`simulate.engine.vector_field` the same small interface,
 on the fields of one tube (shape ``(..., N)``, the tube length ``L`` a scalar;
 the engine maps over the members of a batch with :func:`jax.vmap`):
 
-``to_faces(f)``, ``grad(f, L)``, ``stress_flux(c, m, P, L, q_left)``,
-``tendencies(q, R, F, L, q_left, chem_left)``, ``project(f, L)``, and on the
-host ``nodes(L)`` and ``mask(L)``.
+``to_faces(f)``, ``grad(f, L)``, ``face_mean(fn, f)``, ``parameters(where, params)``,
+``stress_flux(c, m_faces, P, L, q_left)``, ``tendencies(q, R, F, L, q_left,
+chem_left)``, ``project(f, L)``, ``has_inflow``, ``at_inflow(f)``,
+``point_flux(q, q_left)``, and on the host ``nodes(L)`` and ``mask(L)``.
+(:class:`simulate.engine.network_grid.NetworkGrid` gives the same interface
+on a graph of tubes.)
 
 * :class:`SpectralGrid` -- periodic, Fourier pseudo-spectral.  Faces are the
   nodes; derivatives are exact for band-limited fields.  Tendencies are
@@ -118,6 +121,20 @@ class SpectralGrid:
     def to_faces(self, f):
         return f
 
+    def face_mean(self, fn, f):
+        """``fn`` of the field ``f`` where fluxes live (the nodes)."""
+        return fn(f)
+
+    def parameters(self, where: str, params):
+        """The parameters at the points or the faces: the same everywhere on a tube."""
+        return params
+
+    has_inflow = False
+
+    def point_flux(self, q, q_left=None):
+        """The volume flux at the nodes (where it is computed)."""
+        return q
+
     def grad(self, f, L):
         return self._irfft(jnp.fft.rfft(f) * self._ik(L))
 
@@ -182,7 +199,8 @@ class SpectralGrid:
         return self._irfft(s_hat), its
 
     def stress_flux(self, c, m, P, L, q_left=None):
-        """The stress, the volume flux ``q = -m ds/dz`` at the nodes, and the count."""
+        """The stress, the volume flux ``q = -m ds/dz`` at the nodes (``m`` there),
+        and the count."""
         s_hat, its = self._solve_hat(c, m, jnp.fft.rfft(c * P), L)
         sigma, ds = self._irfft(jnp.stack([s_hat, self._ik(L) * s_hat]))
         return sigma, -m * ds, its
@@ -255,6 +273,36 @@ class FDGrid:
             return 0.5 * (f + jnp.roll(f, -1, axis=-1))
         return 0.5 * (f[..., 1:] + f[..., :-1])
 
+    def face_mean(self, fn, f):
+        """The mean over each face's two nodes of ``fn`` of the field ``f``."""
+        return self.to_faces(fn(f))
+
+    def parameters(self, where: str, params):
+        """The parameters at the nodes or the faces: the same everywhere on a tube."""
+        return params
+
+    @property
+    def has_inflow(self) -> bool:
+        """Whether a flux is imposed (at ``z = 0``)."""
+        return self.boundary == "flow"
+
+    def at_inflow(self, f):
+        """``f`` where the imposed flux enters: the first node."""
+        return f[..., 0]
+
+    def point_flux(self, q, q_left=None):
+        """The face fluxes ``q`` at the nodes: the two faces' mean inside; at the ends
+        the imposed inflow, the end face's flux at a held end, zero at a sealed one."""
+        if self.periodic:
+            return 0.5 * (q + jnp.roll(q, 1))
+        inner = 0.5 * (q[1:] + q[:-1])
+        if q_left is not None:
+            first = q_left
+        else:
+            first = q[0] if self.fixed_left else jnp.zeros(())
+        last = q[-1] if self.fixed_right else jnp.zeros(())
+        return jnp.concatenate([first[None], inner, last[None]])
+
     def grad(self, f, L):
         if self.periodic:
             return (jnp.roll(f, -1, axis=-1) - f) / self._dz(L)
@@ -314,9 +362,9 @@ class FDGrid:
         """``(s, 0)``: the stress, and no iterations (a direct solve)."""
         return self._solve(c, self.to_faces(m), rhs, L, q_left), jnp.asarray(0)
 
-    def stress_flux(self, c, m, P, L, q_left=None):
-        """The stress at the nodes, the volume flux ``q = -m ds/dz`` on the faces, 0."""
-        m_faces = self.to_faces(m)
+    def stress_flux(self, c, m_faces, P, L, q_left=None):
+        """The stress at the nodes, the volume flux ``q = -m ds/dz`` on the faces
+        (``m_faces`` the mobility there, :meth:`face_mean`), 0."""
         sigma = self._solve(c, m_faces, c * P, L, q_left)
         return sigma, -m_faces * self.grad(sigma, L), jnp.asarray(0)
 

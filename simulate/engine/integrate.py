@@ -63,6 +63,7 @@ import numpy as np
 from simulate.engine import exported
 from simulate.engine.controller_state import fresh_state
 from simulate.engine.jaxconfig import jax, jnp
+from simulate.padding import bucket
 
 if TYPE_CHECKING:
     import diffrax
@@ -582,10 +583,7 @@ def batch_size(members: int) -> int:
     batches of 5 and 6.  The extra members, copies of the first, cost under half
     as much again (17 in 24: 41 %; 7 in 8: 14 %), against a compile saved.
     """
-    if members <= 2:
-        return max(members, 0)
-    power = 1 << (members - 1).bit_length()  # the least power of two >= members
-    return 3 * power // 4 if 3 * power // 4 >= members else power
+    return bucket(members)
 
 
 def _padded(X0: np.ndarray, t_save: np.ndarray, args, batched_args: bool, M: int):

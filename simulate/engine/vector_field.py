@@ -2,7 +2,9 @@ r"""The semi-discrete right-hand side of one tube, compiled.
 
 The engine integrates the *deviation* from the uniform state,
 :math:`X=(A-1,\,g-1)` with :math:`A=(a/a^*)^2` and :math:`g=\mathcal C/\mathcal C^*`
-(equations in :mod:`simulate.engine.terms`).  Everything below is computed from the
+(equations in :mod:`simulate.engine.terms`), and with a tracer a third row,
+:math:`h=A\theta` (its uniform state 0; an absolute state holds :math:`1+h`, so
+that every row's uniform value is 1).  Everything below is computed from the
 deviation without first forming an O(1) quantity and subtracting it again, so a
 linear mode of amplitude :math:`10^{-9}` keeps its digits: the strain is
 :math:`\epsilon=u/(1+\sqrt{1+u})`, the stress solve is for
@@ -30,6 +32,7 @@ from dataclasses import dataclass
 
 from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.jaxconfig import jax, jnp
+from simulate.engine.network_grid import NetworkGrid
 from simulate.engine.terms import assemble
 from stability.laws import PAPER_LAWS, Laws
 from stability.parameters import PARAMETER_NAMES, Parameters
@@ -59,7 +62,7 @@ class Problem:
     is a different program from any traced rate, also 0.
     """
 
-    grid: SpectralGrid | FDGrid
+    grid: SpectralGrid | FDGrid | NetworkGrid
     params: Values
     L0: float
     rate: float | None = None
@@ -70,6 +73,9 @@ class Problem:
     effects: tuple[str, ...] = ()
     coupling: str = "local"
     laws: Laws = PAPER_LAWS
+    tracer: bool = False
+    tracer_D: float = 0.0
+    tracer_inflow: float = 0.0
 
     def length(self, t):
         if self.rate is None:
@@ -80,19 +86,34 @@ class Problem:
         return jnp.minimum(self.L0 + self.rate * t, self.L_final)
 
     def inflow(self, t):
-        if self.grid.boundary != "flow":
+        if not self.grid.has_inflow:
             return None
         return self.q_net + self.q_osc * jnp.cos(self.omega * t)
 
-    def terms(self):
-        return assemble(self.params, frozenset(self.effects), self.coupling, laws=self.laws)
+    def terms(self, where: str | None = None):
+        """The model's pointwise terms; ``where`` (``"points"`` or ``"faces"``) binds
+        the parameters the grid has there (the grid's ``parameters``: the scene's
+        on a tube; on a network each edge's radius, and a bag's wall)."""
+        params = self.params
+        if where is not None:
+            params = self.grid.parameters(where, params)
+        return assemble(params, frozenset(self.effects), self.coupling, laws=self.laws)
+
+    def tracer_terms(self):
+        """The terms at the faces with the tracer's diffusivity for ``D``: its
+        dispersion is the chemical's law (:mod:`stability.tracer`)."""
+        params = self.grid.parameters("faces", self.params)._replace(D=self.tracer_D)
+        return assemble(params, frozenset(self.effects), self.coupling, laws=self.laws)
 
 
 Problem = jax.tree_util.register_dataclass(
     Problem,
-    data_fields=["grid", "params", "L0", "rate", "L_final", "q_net", "q_osc", "omega"],
-    meta_fields=["effects", "coupling", "laws"],
-)
+    data_fields=[
+        "grid", "params", "L0", "rate", "L_final", "q_net", "q_osc", "omega", "tracer_D",
+        "tracer_inflow",
+    ],
+    meta_fields=["effects", "coupling", "laws", "tracer"],
+)  # fmt: skip
 
 
 def _fields(X):
@@ -111,38 +132,29 @@ def _fields(X):
 
 def stress_and_flux(problem: Problem, t, X):
     """``(sigma - sigma*, q, q_left, iterations)`` for the deviation ``X`` at time ``t``."""
-    T = problem.terms()
     _, eps, v, _, _ = _fields(X)
-    return _mechanics(problem, T, t, eps, 1.0 + v)
+    return _mechanics(problem, problem.terms("points"), problem.terms("faces"), t, eps, 1.0 + v)
 
 
-def _mechanics(problem, T, t, eps, g):
+def _mechanics(problem, Tp, Tf, t, eps, g):
+    grid = problem.grid
     L = problem.length(t)
     q_left = problem.inflow(t)
-    P = T.stress(eps, g) - T.stress(0.0, 1.0)
-    sigma, q, its = problem.grid.stress_flux(T.viscous(eps), T.mobility(eps), P, L, q_left)
+    P = Tp.stress(eps, g) - Tp.stress(0.0, 1.0)
+    m = grid.face_mean(Tf.mobility, eps)
+    sigma, q, its = grid.stress_flux(Tp.viscous(eps), m, P, L, q_left)
     return sigma, q, q_left, its
 
 
 def node_flux(t, X, problem: Problem):
-    """``(q, iterations)``: the volume flux per reference area at the nodes [m/s]
-    (finite volumes: the faces averaged; the imposed inflow at a ``flow`` end, the
-    end face's flux at a held end, zero at a sealed one) and the stress solve's
-    iterations.  Saved with every frame of a run."""
+    """``(q, iterations)``: the volume flux per reference area at the grid's points
+    [m/s] (:meth:`point_flux` of the grid: on finite volumes the faces averaged,
+    the imposed inflow at a ``flow`` end, the end face's flux at a held end, zero
+    at a sealed one) and the stress solve's iterations.  Saved with every frame of
+    a run."""
     _, q, q_left, its = stress_and_flux(problem, t, X)
     its = jnp.asarray(its, float)  # diffrax fills unreached saves with inf
-    grid = problem.grid
-    if isinstance(grid, SpectralGrid):
-        return q, its
-    if grid.periodic:
-        return 0.5 * (q + jnp.roll(q, 1)), its
-    inner = 0.5 * (q[1:] + q[:-1])
-    if q_left is not None:
-        first = q_left
-    else:
-        first = q[0] if grid.fixed_left else jnp.zeros(())
-    last = q[-1] if grid.fixed_right else jnp.zeros(())
-    return jnp.concatenate([first[None], inner, last[None]]), its
+    return problem.grid.point_flux(q, q_left), its
 
 
 def tendencies(t, X, problem: Problem):
@@ -158,22 +170,48 @@ def _traced_once(t, X, problem: Problem):
     # trace of the generated terms cost ~0.1 s (a Fig 3 chunk's tracing 0.67
     # against 0.81 s).  XLA inlines the call: the results are bitwise the same.
     grid = problem.grid
-    T = problem.terms()
+    # the terms with the radius of the points (reaction) and of the faces (mobility,
+    # dispersion): the parameter a on a tube, each edge's own on a network
+    Tp, Tf = problem.terms("points"), problem.terms("faces")
     u, eps, v, A, bad = _fields(X)
     g = 1.0 + v
     L = problem.length(t)
-    _, q, q_left, _ = _mechanics(problem, T, t, eps, g)
+    _, q, q_left, _ = _mechanics(problem, Tp, Tf, t, eps, g)
     ct_dev = (v - u) / A  # c/c* - 1
     F = None
     chem_left = None
-    if T.advects:
+    if Tf.advects:
         F = (1.0 + grid.to_faces(ct_dev)) * q
         if q_left is not None:
             # inflowing fluid carries the equilibrium concentration; outflow the local one
-            chem_left = jnp.where(q_left > 0, q_left, q_left * (1.0 + ct_dev[0]))
+            chem_left = jnp.where(q_left > 0, q_left, q_left * (1.0 + grid.at_inflow(ct_dev)))
+    if Tf.dispersivity is not None:
+        Af = grid.to_faces(A)
+        diffusive = Tf.dispersivity(q * q / Af) * Af * grid.grad(ct_dev, L)
+        F = -diffusive if F is None else F - diffusive
+    dX = grid.tendencies(q, Tp.reaction(eps, g), F, L, q_left, chem_left)
+    if problem.tracer:
+        dX = jnp.concatenate([dX, _tracer(problem, X[2] / A, A, q, q_left, L)[None]])
+    return jnp.where(bad, jnp.nan, dX)
+
+
+def _tracer(problem: Problem, theta, A, q, q_left, L):
+    r"""The tracer's tendency :math:`\partial_th=-\partial_zF_\theta`, with
+    :math:`F_\theta=\theta q-\mathcal D_\theta A\,\partial_z\theta` (per reference
+    area; inflowing fluid at ``tracer_inflow``): the chemical's transport without
+    its reactions (:mod:`stability.tracer`)."""
+    grid = problem.grid
+    T = problem.tracer_terms()
+    F, left = None, None
+    if T.advects:
+        F = grid.to_faces(theta) * q
+        if q_left is not None:
+            inflow = q_left * problem.tracer_inflow
+            left = jnp.where(q_left > 0, inflow, q_left * grid.at_inflow(theta))
     if T.dispersivity is not None:
         Af = grid.to_faces(A)
-        diffusive = T.dispersivity(q * q / Af) * Af * grid.grad(ct_dev, L)
+        diffusive = T.dispersivity(q * q / Af) * Af * grid.grad(theta, L)
         F = -diffusive if F is None else F - diffusive
-    dX = grid.tendencies(q, T.reaction(eps, g), F, L, q_left, chem_left)
-    return jnp.where(bad, jnp.nan, dX)
+    if F is None:
+        return jnp.zeros_like(theta)
+    return grid.tendencies(q, jnp.zeros_like(theta), F, L, q_left, left)[1]

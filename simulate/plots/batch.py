@@ -20,7 +20,7 @@ import numpy as np
 from simulate.plots.run import PlotError, _one_line, kymograph, read_run, run_view
 from simulate.runs.analysis import PATTERNS, wilson_interval
 
-__all__ = ["KYMOGRAPHS", "batch_counts", "draw_batch", "read_index"]
+__all__ = ["KYMOGRAPHS", "axis_label", "batch_counts", "draw_batch", "read_index"]
 
 #: Kymographs in a directory picture.
 KYMOGRAPHS = 3
@@ -71,6 +71,15 @@ def _wave_sizes(index: dict) -> tuple[list[dict], bool]:
     return runs, relative
 
 
+def axis_label(key: str) -> str:
+    """A varied key with its unit (``tube.length [lambda_lin]``), from the scene keys."""
+    from simulate.scenes.keys import KEYS
+
+    section, _, name = key.partition(".")
+    unit = next((k.unit for k in KEYS.get(section, ()) if k.name == name), "")
+    return f"{key} [{unit}]" if unit and unit != "-" else key
+
+
 def _classes_panel(ax, index: dict) -> None:
     counts = batch_counts(index)
     n = sum(counts.values())
@@ -115,7 +124,9 @@ def _sizes_panel(ax, index: dict) -> None:
             x = np.array([names.index(str(v)) for v in values], dtype=float)
             ax.set_xticks(range(len(names)), names)
         ax.plot(x, sizes, "o", color="C1")
-        ax.set_xlabel(varied[0] + (f" (and {', '.join(varied[1:])})" if varied[1:] else ""))
+        ax.set_xlabel(
+            axis_label(varied[0]) + (f" (and {', '.join(varied[1:])})" if varied[1:] else "")
+        )
         ax.set_ylabel(label)
     else:
         ax.hist(sizes, bins=min(20, max(5, len(sizes) // 2)), color="C1")
@@ -140,20 +151,30 @@ def draw_batch(directory: str | Path):
     shown = [ok[i] for i in picks]
     fig = plt.figure(figsize=(12.0, 8.0), constrained_layout=True)
     grid = fig.add_gridspec(2, max(KYMOGRAPHS, 2) * 2)
-    _classes_panel(fig.add_subplot(grid[0, :KYMOGRAPHS]), index)
-    _sizes_panel(fig.add_subplot(grid[0, KYMOGRAPHS:]), index)
+    if sum(batch_counts(index).values()):
+        _classes_panel(fig.add_subplot(grid[0, :KYMOGRAPHS]), index)
+        _sizes_panel(fig.add_subplot(grid[0, KYMOGRAPHS:]), index)
+    else:  # no pattern classes (not a periodic tube): the wave sizes take the row
+        _sizes_panel(fig.add_subplot(grid[0, :]), index)
     for i, entry in enumerate(shown):
         ax = fig.add_subplot(grid[1, 2 * i : 2 * i + 2])
         run = read_run(directory / entry["file"])
+        values = ", ".join(f"{k}={v}" for k, v in (entry.get("values") or {}).items())
+        if run.is_network:  # the network at the run's last frame
+            from simulate.plots.network import draw_snapshot
+
+            fig.colorbar(draw_snapshot(ax, run, -1), ax=ax, label=r"$\epsilon$")
+            ax.set_title(f"{entry['run']}" + (f"\n{values}" if values else ""), fontsize=9)
+            continue
         view = run_view(run)
         kymograph(ax, run, view, fig)
-        values = ", ".join(f"{k}={v}" for k, v in (entry.get("values") or {}).items())
         label = f"{entry['run']}: {view.pattern or 'no class'}"
         ax.set_title(label + (f"\n{values}" if values else ""), fontsize=9)
     failed = sum(e["status"] != "ok" for e in runs)
     source = Path(str(index.get("source", directory.name))).stem
+    where = "" if directory.resolve().name == source else f" ({directory.resolve().name})"
     fig.suptitle(
-        f"{index['kind']} of {source} in {directory.name}: {len(runs)} runs,"
+        f"{index['kind']} of {source}{where}: {len(runs)} runs,"
         f" {len(runs) - failed} ok, {failed} failed",
         fontsize=11,
     )

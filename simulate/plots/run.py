@@ -11,7 +11,8 @@ whole run when the parameters have no linear period): the kymograph of
 :math:`\epsilon(z,t)`, the flux :math:`Q` at mid-tube against time (the window
 shaded), and the time-averaged spatial power spectrum of the radius
 (:func:`simulate.runs.analysis.spatial_spectrum`) with the wave size marked.  The
-title gives the scene, the seed, the Fig 3 class and the wave size.
+title gives the scene, the seed, the Fig 3 class and the wave size, and what
+the run changes of the paper's model (parameters, coupling, laws, effects).
 
 A directory picture is drawn by :mod:`simulate.plots.batch`.
 
@@ -26,6 +27,7 @@ naming the file; on the command line that is exit status 2.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import zipfile
@@ -52,6 +54,10 @@ __all__ = [
 
 #: The arrays of a run file.
 ARRAYS = ("t", "z", "L", "eps", "c", "Q")
+#: The arrays of a network run's file besides: each cell's edge, the node values.
+NETWORK_ARRAYS = ("edge", "node_eps", "node_c")
+#: A tracer's concentration, at the cells (and a network's nodes).
+TRACER_ARRAYS = ("tracer", "node_tracer")
 
 
 class PlotError(ValueError):
@@ -70,11 +76,35 @@ class SavedRun:
     c: np.ndarray
     Q: np.ndarray
     meta: dict
+    edge: np.ndarray | None = None
+    node_eps: np.ndarray | None = None
+    node_c: np.ndarray | None = None
+    tracer: np.ndarray | None = None
+    node_tracer: np.ndarray | None = None
 
     @property
     def scene(self) -> dict:
         """The run's scene as data (``Scene.to_dict()``)."""
         return self.meta["scene"]
+
+    @property
+    def is_network(self) -> bool:
+        return self.edge is not None
+
+    @functools.cached_property
+    def network(self):
+        """A network run's :class:`~stability.network.Network` (its scene records it in SI)."""
+        from simulate.scenes.network import build_network
+
+        return build_network(
+            self.scene["network"], str(self.path), lambda_lin_m=None,
+            a=float(self.scene["parameters"]["a"]), base_dir=self.path.parent,
+        )  # fmt: skip
+
+    @functools.cached_property
+    def period_s(self) -> float | None:
+        """The linear period of the run's parameters (None if there is none)."""
+        return _linear_scales(self.scene)[1]
 
 
 def read_run(path: str | Path) -> SavedRun:
@@ -100,12 +130,18 @@ def read_run(path: str | Path) -> SavedRun:
         if missing:
             raise PlotError(f"{what} (no {missing[0]!r} array)")
         arrays = {name: np.asarray(data[name], dtype=float) for name in ARRAYS}
+        if all(name in data.files for name in NETWORK_ARRAYS):
+            arrays |= {name: np.asarray(data[name]) for name in NETWORK_ARRAYS}
+        arrays |= {name: np.asarray(data[name]) for name in TRACER_ARRAYS if name in data.files}
         meta_text = str(data["meta"])
     try:
         meta = json.loads(meta_text)
         scene = meta["scene"]
         float(scene["parameters"]["a"])
-        str(scene["tube"]["boundary"])
+        if "edge" in arrays:
+            dict(scene["network"])
+        else:
+            str(scene["tube"]["boundary"])
     except (ValueError, KeyError, TypeError) as exc:
         raise PlotError(f"{what} (its meta has no scene: {_one_line(exc)})") from None
     if arrays["eps"].ndim != 2 or arrays["eps"].shape[0] != arrays["t"].shape[0]:
@@ -183,9 +219,31 @@ def _title(run: SavedRun, view: RunView) -> str:
     name = run.meta.get("name", run.path.stem)
     text = f"{name}, seed {run.meta.get('seed')}: {view.pattern or 'no class (not periodic)'}"
     text += f", {size}"
+    changed = changed_from_paper(run.scene)
+    if changed:
+        text += "\n" + changed
     if run.meta.get("status", "ok") != "ok":
         text += f"\nrun {run.meta['status']}: {run.meta.get('message', '')}"
     return text
+
+
+def changed_from_paper(scene: dict) -> str:
+    """What a recorded scene changes of the paper's model: its parameters that
+    differ, its coupling and laws if not the paper's ("" for the paper's model)."""
+    from stability.parameters import Parameters
+
+    paper = Parameters().as_dict()
+    given = scene.get("parameters", {})
+    parts = [f"{k} = {v:.4g}" for k, v in given.items() if k in paper and v != paper[k]]
+    model = scene.get("model", {})
+    if model.get("coupling", "local") != "local":
+        parts.append(f"{model['coupling']} coupling")
+    parts += [f"{law} = {text}" for law, text in (model.get("laws") or {}).items()]
+    parts += [f"{k} = {v:g}" for k, v in (model.get("constants") or {}).items()]
+    off = [e for e, on in (scene.get("effects") or {}).items() if not on]
+    if off:
+        parts.append("without " + ", ".join(off))
+    return ("not the paper's: " + ", ".join(parts)) if parts else ""
 
 
 def kymograph(ax, run: SavedRun, view: RunView, fig) -> None:
@@ -220,6 +278,10 @@ def draw_run(run: SavedRun | str | Path):
     import matplotlib.pyplot as plt
 
     run = run if isinstance(run, SavedRun) else read_run(run)
+    if run.is_network:
+        from simulate.plots.network import draw_network_run
+
+        return draw_network_run(run)
     view = run_view(run)
     fig = plt.figure(figsize=(11.0, 7.0), constrained_layout=True)
     grid = fig.add_gridspec(2, 2, height_ratios=(3, 2))
@@ -243,13 +305,17 @@ def draw_run(run: SavedRun | str | Path):
 
     spec = fig.add_subplot(grid[1, 1])
     q = view.frequency[1:] * 1e-3  # 1/mm
-    spec.semilogy(q, view.power[1:], ".-" if len(q) < 100 else "-", color="C2")
+    power = view.power[1:]
+    spec.semilogy(q, power, ".-" if len(q) < 100 else "-", color="C2")
     spec.axvline(1e-3 / view.wave_size_m, color="k", ls=":", label="1 / wave size")
     spec.set_xlabel("spatial frequency [1/mm]")
-    spec.set_ylabel("time-averaged power of a")
-    spec.set_xlim(0, min(q[-1], 8e-3 / view.wave_size_m))
-    if view.power[1:].max() > 0:  # hide the round-off floor: 12 decades suffice
-        spec.set_ylim(bottom=max(view.power[1:].min(), 1e-12 * view.power[1:].max()))
+    spec.set_ylabel(r"power of a, $|\mathrm{DFT}|^2$ averaged over the window [m$^2$]")
+    right = min(q[-1], 8e-3 / view.wave_size_m)
+    spec.set_xlim(0, right)
+    shown = power[(q <= right) & (power > 0)]
+    if shown.size:  # the shown frequencies' range, the round-off floor cut at 12 decades
+        low = max(shown.min(), 1e-12 * shown.max())
+        spec.set_ylim(low / 2, 2 * shown.max())
     spec.legend(fontsize=8)
     fig.suptitle(_title(run, view), fontsize=10)
     return fig
@@ -309,14 +375,45 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "-o", "--output", help="the picture to write (default RUN.png or DIR.png beside it)"
     )
+    parser.add_argument(
+        "--animate",
+        metavar="OUT.gif",
+        help="a network run: also write an animation of its last periods (.gif; .mp4 needs ffmpeg)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     """Run ``simulate plot``; 2 for bad input, with one line on stderr."""
     try:
         path = plot(args.source, args.output)
+        if args.animate:
+            movie = animate(args.source, args.animate)
     except PlotError as exc:
         print(f"simulate: error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {path}")
+    if args.animate:
+        print(f"wrote {movie}")
     return 0
+
+
+def animate(source: str | Path, output: str | Path) -> Path:
+    """Write the animation of a network run file to ``output``.
+
+    Raises
+    ------
+    PlotError
+        If ``source`` is not a network run, or the output cannot be written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    run = read_run(source)
+    if not run.is_network:
+        raise PlotError(f"--animate: {str(source)!r} is a tube's run; animations are of networks")
+    from simulate.plots.network import animate_network
+
+    try:
+        return animate_network(run, output)
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise PlotError(f"--animate {str(output)!r}: {_one_line(exc)}") from None

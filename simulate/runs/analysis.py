@@ -51,6 +51,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "class_shares",
     "spatial_spectrum",
     "wave_size",
     "wilson_interval",
@@ -62,10 +63,20 @@ __all__ = [
     "outcome_features",
     "pattern_features",
     "PATTERNS",
+    "PATTERN_WORDS",
     "OUTCOMES",
 ]
 
 PATTERNS = ("one-wave", "two-waves", "three-waves", "two-antisymmetric", "two-asymmetric", "other")
+#: Each class in words (the class tables of ``simulate ensemble`` and ``simulate sweep``).
+PATTERN_WORDS: dict[str, str] = {
+    "one-wave": "one travelling wave",
+    "two-waves": "two equal waves travelling together (co-travelling)",
+    "three-waves": "three waves travelling together",
+    "two-antisymmetric": "two mirror-image waves, no net flow",
+    "two-asymmetric": "two unequal waves travelling together",
+    "other": "anything else (uniform, stationary, mixed)",
+}
 
 
 def spatial_spectrum(a: np.ndarray, L: float, periodic: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -223,6 +234,22 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return max(centre - half, 0.0), min(centre + half, 1.0)
+
+
+def class_shares(classes) -> dict[str, tuple[int, float, float, float]]:
+    """``{class: (count, share, low, high)}`` over :data:`PATTERNS`: how many of the
+    runs that have a class (``None`` entries are skipped) are in each, with the
+    Wilson 95 % interval of the share; ``(0, 0, 0, 1)`` each when none has one."""
+    known = [c for c in classes if c is not None]
+    n = len(known)
+    out = {}
+    for name in PATTERNS:
+        k = known.count(name)
+        share = k / n if n else 0.0
+        low, high = wilson_interval(k, n)
+        # the bounds of a count of 0 or n are the share itself only up to round-off
+        out[name] = (k, share, min(low, share), max(high, share))
+    return out
 
 
 def classify_pattern(eps: np.ndarray) -> str:

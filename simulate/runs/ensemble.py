@@ -81,6 +81,7 @@ import numpy as np
 
 from simulate.runs.jobs import Batch, Job, override_keys, run_batch, scene_base
 from simulate.runs.store import INDEX, EnsembleError, Storage, StoreFailed, one_line
+from simulate.scenes.overrides import add_override_arguments
 from simulate.scenes.reading import Scene, SceneError
 
 __all__ = [
@@ -184,9 +185,7 @@ def add_batch_arguments(parser: argparse.ArgumentParser, *, seeds_required: bool
     )
     parser.add_argument("--first-seed", type=int, default=0, metavar="S", help="the first seed (0)")
     parser.add_argument("-o", "--output", required=True, metavar="DIR", help="the output directory")
-    parser.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE"
-    )
+    add_override_arguments(parser)
     parser.add_argument(
         "--workers",
         type=int,
@@ -229,8 +228,11 @@ def run_command(args: argparse.Namespace, batch: Callable[[], Batch]) -> int:
     """Build the batch, run it, report; the exit status of the module docstring."""
     prog = f"simulate {args.command}"
     try:
+        made = batch()
+        for note in made.scene().notes:
+            print(f"{prog}: note: {note}", file=sys.stderr)
         entries = run_batch(
-            batch(),
+            made,
             args.output,
             workers=args.workers,
             scheduler=args.scheduler,
@@ -255,7 +257,51 @@ def run_command(args: argparse.Namespace, batch: Callable[[], Batch]) -> int:
         print(f"{prog}: ... and {len(failed) - 10} more failed runs (see {INDEX})", file=sys.stderr)
     index = Path(args.output) / INDEX
     print(f"{len(entries) - len(failed)} ok, {len(failed)} failed of {len(entries)} runs; {index}")
+    print("\n".join(report_lines(entries)))
     return 1 if failed else 0
+
+
+def report_lines(entries: Sequence[dict]) -> list[str]:
+    """What an ensemble or sweep found, point by point: the share of each Fig 3
+    pattern class with its Wilson 95 % interval (periodic tubes), else the wave sizes."""
+    from simulate.runs.analysis import PATTERN_WORDS, class_shares
+
+    points: dict[tuple, list[dict]] = {}
+    for e in entries:
+        points.setdefault(tuple((e.get("values") or {}).items()), []).append(e)
+    lines = []
+    for values, runs in points.items():
+        summaries = [e.get("summary") or {} for e in runs if e["status"] == "ok"]
+        head = ", ".join(f"{k} = {v}" for k, v in values)
+        lines.append("")
+        if head:
+            lines.append(f"{head}:")
+        classes = [s.get("pattern") for s in summaries if s.get("pattern") is not None]
+        if not classes:
+            sizes = sorted(
+                s["wave_size_over_lambda_lin"]
+                for s in summaries
+                if s.get("wave_size_over_lambda_lin") is not None
+            )
+            if sizes:
+                network = any("largest_distance_m" in s for s in summaries)
+                why = "a network's" if network else "the tube is not periodic"
+                lines.append(
+                    f"  wave size / lambda_lin over {len(sizes)} ok runs: median "
+                    f"{float(np.median(sizes)):.3g}, from {sizes[0]:.3g} to {sizes[-1]:.3g} "
+                    f"(no pattern classes: {why})"
+                )
+            else:
+                lines.append("  no ok run to summarise")
+            continue
+        lines.append(f"  {'pattern class':<19}{'runs':>5}  {'share':>7}  Wilson 95 %")
+        for name, (k, share, low, high) in class_shares(classes).items():
+            interval = f"[{100 * low:.1f}, {100 * high:.1f}]"
+            lines.append(
+                f"  {name:<19}{k:>5}  {100 * share:>5.1f} %  {interval:<15} {PATTERN_WORDS[name]}"
+            )
+        lines.append(f"  {'classified':<19}{len(classes):>5}")
+    return lines
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

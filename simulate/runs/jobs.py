@@ -257,7 +257,10 @@ def most_members(scene: Scene) -> int:
     """The largest default batch for runs of ``scene``: the power of two at most
     :data:`MAX_MEMBERS` whose states hold at most :data:`MEMBER_VALUES` values."""
     n = scene.numerics.n
-    nodes = n if scene.tube.boundary == "periodic" else n + 1
+    if scene.network is not None:  # all edges' interior points and the nodes
+        nodes = n - scene.network.n_edges + scene.network.n_nodes
+    else:
+        nodes = n if scene.tube.boundary == "periodic" else n + 1
     fits = max(1, MEMBER_VALUES // (2 * nodes))
     return min(MAX_MEMBERS, 1 << (fits.bit_length() - 1))
 
@@ -348,7 +351,7 @@ def _cost(scene: Scene) -> float:
     points better than the sweep's order (batches of 16: 1.23 against 1.42
     times the member-steps of the points run alone; the steps themselves, 1.12),
     the linear growth rate (1.28) or the stiffness ``t_end max|s(k)|`` (1.25)."""
-    return scene.run.t_end_s * (scene.numerics.n / scene.tube.length_m) ** 2
+    return scene.run.t_end_s * (scene.numerics.n / scene.length_m) ** 2
 
 
 def _store(

@@ -20,6 +20,21 @@ that is the thread iterating :func:`local`, which outlives the pool.  (A
 watchdog thread alone would also do, but not while a worker holds the GIL in
 a long step, and not at once; the kernel's signal needs neither.)
 
+Local workers do not run the user's script
+------------------------------------------
+CPython's ``spawn`` starts each child by running the parent's main module
+again (as ``__mp_main__``, from its path or its module name), so that
+functions defined there can be unpickled: a user's script that calls
+:func:`simulate.ensemble` at top level, as the README prints it, ran its prints
+and its ensemble again in every worker (which then failed on the directory's
+lock while the command waited).  The tasks sent here are the library's own
+functions on plain data, so the workers need nothing from ``__main__``: they are
+started by :class:`_WorkerProcess`, which launches the child while
+``sys.modules["__main__"]`` is a blank module, so the preparation data that
+multiprocessing sends names no main module to run (as the workers of joblib's
+loky do by default).  A script, ``python -m``, a notebook and ``python -c``
+then start the same workers, with or without ``if __name__ == "__main__":``.
+
 A worker that dies (killed, out of memory, a crash in C) breaks the whole
 :class:`~concurrent.futures.ProcessPoolExecutor`; :func:`local` then starts a
 new pool and puts the tasks that were in flight back first.  Each worker marks
@@ -40,6 +55,7 @@ import signal
 import sys
 import threading
 import time
+import types
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -121,6 +137,31 @@ def local(fn: Callable, tasks: Sequence[tuple], workers: int) -> Iterator[tuple[
             pool.close(kill=bool(running))
 
 
+class _WorkerProcess(multiprocessing.context.SpawnProcess):
+    """A spawned process that does not run the parent's ``__main__`` (see the module
+    docstring).
+
+    ``sys.modules["__main__"]`` is swapped for a blank module only while the child
+    is launched (the preparation data read and the process object pickled, then
+    the exec: about a millisecond), in the thread that submits to the pool.
+    """
+
+    @staticmethod
+    def _Popen(process_obj):
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = types.ModuleType("__main__")  # no __file__, no __spec__
+        try:
+            return multiprocessing.context.SpawnProcess._Popen(process_obj)
+        finally:
+            sys.modules["__main__"] = main
+
+
+class _SpawnContext(multiprocessing.context.SpawnContext):
+    """The ``spawn`` context, its processes :class:`_WorkerProcess`."""
+
+    Process = _WorkerProcess
+
+
 class _Pool:
     """A :class:`ProcessPoolExecutor` whose workers end with this process and
     say which task each is running (so a death is blamed on the right one)."""
@@ -135,7 +176,7 @@ class _Pool:
         # 27.4 and 30.0 s against 30.2 and 28.8 s), and the flag it sets is part
         # of XLA's cache key, so each program the command or a test compiled was
         # compiled again in the workers (2.9 s, not a 0.3 s load).
-        ctx = multiprocessing.get_context("spawn")
+        ctx = _SpawnContext()
         # per worker: its pid and the task it runs (-1: none), in shared memory,
         # which a dying worker cannot leave half written or block on
         self.slots = ctx.Array("q", [-1] * (2 * workers), lock=False)

@@ -17,6 +17,7 @@ from simulate.runs.analysis import (
     flow_stats,
     wave_size,
 )
+from simulate.runs.network_analysis import network_wave_size, point_volumes
 
 __all__ = ["RunResult", "SUMMARY_PERIODS", "run_period", "last_periods_start"]
 
@@ -44,6 +45,12 @@ class RunResult:
     ``eps`` and ``c`` (``c/c*``, the local concentration) have shape
     ``(n_t, N)`` on the final grid, ``z`` the node positions at the last save,
     ``L`` the length at each save, ``Q`` the volume flux at the nodes [m^3/s].
+
+    A network's run holds the cells (interior points) of all its edges in edge
+    order: ``edge`` is each cell's edge, ``z`` its position along it, ``L`` the
+    network's total length; ``node_eps`` and ``node_c`` are ``(n_t, nodes)``, and
+    the network itself is ``scene.network``.  With a ``[tracer]``, ``tracer`` is its
+    concentration at the cells (and ``node_tracer`` at a network's nodes).
     """
 
     scene: object
@@ -56,6 +63,15 @@ class RunResult:
     status: str = "ok"
     message: str = ""
     work: dict = field(default_factory=dict)
+    edge: np.ndarray | None = None
+    node_eps: np.ndarray | None = None
+    node_c: np.ndarray | None = None
+    tracer: np.ndarray | None = None
+    node_tracer: np.ndarray | None = None
+
+    @property
+    def is_network(self) -> bool:
+        return self.edge is not None
 
     def summary(self) -> dict:
         """The observables of :mod:`simulate.runs.analysis` over the last ten periods."""
@@ -73,18 +89,27 @@ class RunResult:
         dt = self.t[1] - self.t[0] if len(self.t) > 1 else period
         w = max(2, min(n_ok, int(round(SUMMARY_PERIODS * period / dt)) + 1))
         sl = slice(n_ok - w, n_ok)
-        a = sc.parameters.a * (1 + self.eps[sl])
         L_end = float(self.L[n_ok - 1])
-        periodic = sc.tube.boundary == "periodic"
-        size = wave_size(a, L_end, periodic)
         net, osc = flow_stats(self.Q[sl])
-        # The finite-volume end nodes own half cells: the volume is the trapezoid sum.
-        w = np.ones(self.eps.shape[-1])
-        if not periodic:
-            w[[0, -1]] = 0.5
-        v0 = np.sum(w * (1 + self.eps[0]) ** 2) * self.L[0]
-        v1 = np.sum(w * (1 + self.eps[n_ok - 1]) ** 2) * self.L[n_ok - 1]
-        drift = float((v1 - v0) / v0)
+        network = {}
+        if self.is_network:
+            periodic = False
+            pattern = network_wave_size(
+                sc.network, sc.numerics.cells, self.eps[sl], self.node_eps[sl], self.t[sl]
+            )
+            size = pattern["wave_size_m"]
+            network = {"largest_distance_m": pattern["largest_distance_m"]}
+            drift = self._network_volume_drift(n_ok)
+        else:
+            periodic = sc.tube.boundary == "periodic"
+            size = wave_size(sc.parameters.a * (1 + self.eps[sl]), L_end, periodic)
+            # The finite-volume end nodes own half cells: the volume is the trapezoid sum.
+            w = np.ones(self.eps.shape[-1])
+            if not periodic:
+                w[[0, -1]] = 0.5
+            v0 = np.sum(w * (1 + self.eps[0]) ** 2) * self.L[0]
+            v1 = np.sum(w * (1 + self.eps[n_ok - 1]) ** 2) * self.L[n_ok - 1]
+            drift = float((v1 - v0) / v0)
         out = {
             "status": self.status,
             "message": self.message,
@@ -92,7 +117,10 @@ class RunResult:
             "t_end_s": float(self.t[n_ok - 1]),
             "length_m": L_end,
             "wave_size_m": size,
-            "wave_size_over_lambda_lin": size / sc.lambda_lin_m if sc.lambda_lin_m else None,
+            "wave_size_over_lambda_lin": (
+                size / sc.lambda_lin_m if sc.lambda_lin_m and size is not None else None
+            ),
+            **network,
             "period_s": dominant_period(self.eps[sl], dt),
             "net_flow_m3_per_s": net,
             "osc_flow_m3_per_s": osc,
@@ -104,6 +132,17 @@ class RunResult:
             "work": self.work,
         }
         return out
+
+    def _network_volume_drift(self, n_ok: int) -> float:
+        """The relative change of a network's volume from the first frame to frame
+        ``n_ok - 1`` (each cell and node weighted by its volume)."""
+        sc = self.scene
+        w_cells, w_nodes = point_volumes(sc.network, sc.numerics.cells, sc.parameters.a)
+
+        def volume(j):
+            return w_cells @ (1 + self.eps[j]) ** 2 + w_nodes @ (1 + self.node_eps[j]) ** 2
+
+        return float(volume(n_ok - 1) / volume(0) - 1)
 
     def meta(self) -> dict:
         """The ``meta`` record of the run's file: its scene, seed, status, work, versions."""
@@ -129,6 +168,12 @@ class RunResult:
         # 7 % at 120 times the time (a Fig 3 run of 100 frames: 0.58 against
         # 0.63 MB, 39 against 0.3 ms); in a batch of 30 Fig 3 runs of 20 periods
         # it took 1.7 of the worker's 6.3 s.
+        network = {}
+        if self.is_network:
+            network = {"edge": self.edge, "node_eps": self.node_eps, "node_c": self.node_c}
+        for name in ("tracer", "node_tracer"):
+            if getattr(self, name) is not None:
+                network[name] = getattr(self, name)
         np.savez(
             path,
             t=self.t,
@@ -138,6 +183,7 @@ class RunResult:
             c=self.c,
             Q=self.Q,
             meta=json.dumps(self.meta()),
+            **network,
         )
         return path
 

@@ -32,11 +32,13 @@ import numpy as np
 from simulate.engine.grids import FDGrid
 from simulate.engine.integrate import integrate
 from simulate.engine.jaxconfig import jax
+from simulate.engine.network_grid import one_blas_thread
 from simulate.engine.vector_field import node_flux, tendencies
 from simulate.runs.result import SUMMARY_PERIODS, RunResult, last_periods_start
 from simulate.runs.sharing import save_times, shared_key
 from simulate.runs.solver import RADIUS_FLOOR, SOLVERS, build_solver
 from simulate.scenes.initial import initial_state, resample
+from simulate.scenes.network_initial import network_initial_state, tracer_start
 
 __all__ = [
     "SOLVERS",
@@ -175,7 +177,7 @@ def run_many(
     y = None
     grid = None
     spectral = nu.method == "spectral"
-    periodic = tube.boundary == "periodic"
+    periodic = tube is not None and tube.boundary == "periodic"
     for seg, n in enumerate(sizes):
         if own:
             built = [build_solver(sc, n) for sc in scenes]
@@ -188,7 +190,7 @@ def run_many(
         if y is None:  # each member on its own grid (its own cut-off), as alone
             y = np.concatenate(
                 [
-                    initial_state(sc.initial, tube.boundary, g, sc.tube.length_m, solver)
+                    _initial_state(sc, g, solver)
                     for sc, (g, solver) in zip(scenes, built, strict=True)
                 ]
             )
@@ -203,21 +205,22 @@ def run_many(
                 seg_t = np.concatenate([seg_t, [bounds[seg + 1]]])
         if seg_t.shape[-1] < 2:
             continue
-        res = integrate(
-            tendencies,
-            y - 1.0,
-            seg_t,
-            problem,
-            batched_args=own,
-            method=nu.stepper,
-            rtol=nu.rtol,
-            atol=nu.atol,
-            dt=nu.dt_s,  # without it, the first step from Hairer's estimate
-            radius_floor=RADIUS_FLOOR,
-            observe=node_flux,
-            observe_from=flux_from,
-            progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
-        )
+        with one_blas_thread(grid):
+            res = integrate(
+                tendencies,
+                y - 1.0,
+                seg_t,
+                problem,
+                batched_args=own,
+                method=nu.stepper,
+                rtol=nu.rtol,
+                atol=nu.atol,
+                dt=nu.dt_s,  # without it, the first step from Hairer's estimate
+                radius_floor=RADIUS_FLOOR,
+                observe=node_flux,
+                observe_from=flux_from,
+                progress=None if bar is None else lambda t: bar.update(_periods(scene, t) - bar.n),
+            )
         chose = np.isfinite(res.h_mean)
         h_min[live] = np.where(chose, np.fmin(h_min[live], res.h_min), h_min[live])
         h_max[live] = np.where(chose, np.fmax(h_max[live], res.h_max), h_max[live])
@@ -243,7 +246,7 @@ def run_many(
             solve_frames[i] += int(np.isfinite(its[row, :saved]).sum())
             if res.status[row] != "ok":
                 status[i] = "failed"
-                message[i] = _failure_message(res, row, grid, lengths[i], nu)
+                message[i] = _failure_message(res, row, grid, lengths[i], nu, built[i][1].layout)
             elif res.interrupted:
                 status[i], message[i] = (
                     "interrupted",
@@ -273,10 +276,32 @@ def run_many(
         work[i]["solve_iterations"] = float(solve_its[i] / count) if count else 0.0
         results.append(
             _result(
-                sc, grid, lengths[i], frames[i], fluxes[i], times[i], status[i], message[i], work[i]
-            )
+                sc,
+                grid,
+                lengths[i],
+                frames[i],
+                fluxes[i],
+                times[i],
+                status[i],
+                message[i],
+                work[i],
+                built[i][1].layout,
+            )  # fmt: skip
         )
     return results
+
+
+def _initial_state(scene, grid, solver) -> np.ndarray:
+    """A member's absolute start ``(1, 2, N)`` on its own grid (``(1, 3, N)`` with a
+    tracer, its row ``1 + A theta``)."""
+    if scene.network is not None:
+        y = network_initial_state(scene.initial, scene, solver)
+    else:
+        y = initial_state(scene.initial, scene.tube.boundary, grid, scene.tube.length_m, solver)
+    if scene.tracer is None:
+        return y
+    theta = tracer_start(scene, grid, solver.layout)
+    return np.concatenate([y, 1.0 + y[:, :1] * theta], axis=1)
 
 
 def _window_start(scene, t: np.ndarray, periods: float) -> float:
@@ -335,7 +360,7 @@ def _member_values(scene) -> str:
 
 def _length_law(scene):
     """``L(t)`` of ``scene`` as a column ``(len(t), 1)``."""
-    L0, growth = scene.tube.length_m, scene.growth
+    L0, growth = scene.length_m, scene.growth
 
     def length(t):
         t = np.asarray(t, dtype=float).reshape(-1, 1)
@@ -360,9 +385,18 @@ def _stacked(problems):
         problems = [
             dataclasses.replace(p, grid=dataclasses.replace(p.grid, cutoff=cut)) for p in problems
         ]
+    # each leaf keeps its kind: a network grid's wiring is integer indices
     return jax.tree_util.tree_map(
-        lambda *leaves: np.stack([np.asarray(v, dtype=float) for v in leaves]), *problems
+        lambda *leaves: np.stack(
+            [np.asarray(v) * 1.0 if _real(v) else np.asarray(v) for v in leaves]
+        ),
+        *problems,  # fmt: skip
     )
+
+
+def _real(v) -> bool:
+    """Whether a problem's leaf is a real value (not an index array)."""
+    return not np.issubdtype(np.asarray(v).dtype, np.integer)
 
 
 def _periods(scene, t: float) -> float:
@@ -380,13 +414,15 @@ def _progress_bar(scene, M: int, t_end: float):
     return tqdm(total=total, desc=desc, unit=unit[:-1], bar_format=fmt, leave=False)
 
 
-def _failure_message(res, row: int, grid, length, nu) -> str:
+def _failure_message(res, row: int, grid, length, nu, layout=None) -> str:
     """The one-line cause of a member's failure, for its result and the index."""
     t = float(res.t_stop[row])
     kind = res.message[row]
     if kind == "radius":
         A = 1.0 + res.stop[row][0]
         j = int(np.argmin(A))
+        if layout is not None:
+            return f"radius reached zero (a < {RADIUS_FLOOR:g} a*) {layout.where(j)}, t = {t:.6g} s"
         z = float(grid.nodes(length(np.array([t])))[0, j])
         return f"radius reached zero (a < {RADIUS_FLOOR:g} a*) at z = {z:.4g} m, t = {t:.6g} s"
     if kind == "fixed step":
@@ -399,9 +435,11 @@ def _failure_message(res, row: int, grid, length, nu) -> str:
     return f"{kind} at t = {t:.6g} s"
 
 
-def _result(scene, grid, length, frames, fluxes, times, status, message, work) -> RunResult:
+def _result(scene, grid, length, frames, fluxes, times, status, message, work, layout=None):
     """One member's :class:`RunResult`: everything on the final grid (a growing
     tube's earlier frames and fluxes resampled to it)."""
+    if layout is not None:
+        return _network_result(scene, layout, frames, fluxes, times, status, message, work)
     spectral = scene.numerics.method == "spectral"
     periodic = scene.tube.boundary == "periodic"
     N = grid.size
@@ -414,6 +452,7 @@ def _result(scene, grid, length, frames, fluxes, times, status, message, work) -
     t = np.asarray(times)
     Ls = length(t)
     eps = np.sqrt(stack[:, 0]) - 1.0
+    tracer = {"tracer": (stack[:, 2] - 1.0) / stack[:, 0]} if stack.shape[1] == 3 else {}
     return RunResult(
         scene=scene,
         t=t,
@@ -425,4 +464,37 @@ def _result(scene, grid, length, frames, fluxes, times, status, message, work) -
         status=status,
         message=message,
         work=work,
+        **tracer,
+    )
+
+
+def _network_result(scene, layout, frames, fluxes, times, status, message, work) -> RunResult:
+    """A network member's :class:`RunResult`: the cells of all edges in edge order,
+    the node values apart, the flux in m^3/s."""
+    stack = np.stack(frames)
+    t = np.asarray(times)
+    cells_A, nodes_A = layout.split(stack[:, 0])
+    cells_g, nodes_g = layout.split(stack[:, 1])
+    eps, node_eps = np.sqrt(cells_A) - 1.0, np.sqrt(nodes_A) - 1.0
+    q_cells, _ = layout.split(np.stack(fluxes))
+    area = math.pi * np.asarray(scene.network.radii_m)[layout.edge] ** 2
+    tracer = {}
+    if stack.shape[1] == 3:
+        cells_h, nodes_h = layout.split(stack[:, 2] - 1.0)
+        tracer = {"tracer": cells_h / cells_A, "node_tracer": nodes_h / nodes_A}
+    return RunResult(
+        scene=scene,
+        t=t,
+        z=layout.z,
+        L=np.full(len(t), scene.network.total_length_m),
+        eps=eps,
+        c=cells_g / (1 + eps) ** 2,
+        Q=q_cells * area,
+        status=status,
+        message=message,
+        work=work,
+        edge=layout.edge,
+        node_eps=node_eps,
+        node_c=nodes_g / (1 + node_eps) ** 2,
+        **tracer,
     )

@@ -12,6 +12,8 @@ import json
 
 import numpy as np
 
+from simulate.padding import network_sizes
+
 __all__ = ["shared_key", "save_times"]
 
 
@@ -26,6 +28,9 @@ def shared_key(scene) -> str:
     of frames, and a growing tube's whole tube, growth and run (its grid doubles
     at the same times for every member).
 
+    A network's edges, lengths, radii and cells are traced too: networks whose
+    grids pad to the same sizes (:func:`simulate.padding.network_sizes`) batch.
+
     Traced (not in the key: each member has its own value in the same
     program): ``[initial]`` (seeds, noise, modes, a saved state), and without
     growth ``[parameters]``, ``tube.length_m``, ``run.t_end_s`` and
@@ -36,9 +41,15 @@ def shared_key(scene) -> str:
     """
     data = scene.to_dict()
     data.pop("initial", None)
+    if scene.network is not None:
+        # a network's wiring, lengths, radii and cells are traced: only its grid's
+        # padded sizes select the program
+        data["network"] = network_sizes(scene.network, scene.numerics.cells)
+        data["numerics"].pop("cells_per_lambda")
     if scene.growth is None:
         data.pop("parameters")
-        data["tube"].pop("length_m")
+        if scene.network is None:
+            data["tube"].pop("length_m")
         data.pop("flow", None)
         data["flow"] = scene.flow is not None
         data["run"] = {"frames": len(save_times(scene))}

@@ -21,6 +21,13 @@ import numpy as np
 from simulate.engine.grids import FDGrid, SpectralGrid
 from simulate.engine.integrate import Integration, integrate
 from simulate.engine.jaxconfig import jax, jnp
+from simulate.engine.network_grid import (
+    NetworkGrid,
+    NetworkLayout,
+    network_grid,
+    one_blas_thread,
+    padded_lengths,
+)
 from simulate.engine.terms import Terms, assemble
 from simulate.engine.vector_field import Problem, node_flux, stress_and_flux, tendencies, values
 from stability.laws import PAPER_LAWS, Laws
@@ -51,7 +58,8 @@ def _fd(scene, n: int, k_cut: float):
     return replace(grid, cutoff=math.isfinite(k_cut) and grid.removes_modes(L_max, k_cut))
 
 
-#: Grid constructors by ``[numerics] method``.
+#: Grid constructors of a tube by ``[numerics] method`` (a network's grid is always
+#: :class:`~simulate.engine.network_grid.NetworkGrid`, finite volumes).
 SOLVERS = {"spectral": _spectral, "fd": _fd}
 
 
@@ -99,20 +107,29 @@ class Solver:
     """
 
     terms: Terms
-    grid: SpectralGrid | FDGrid
+    grid: SpectralGrid | FDGrid | NetworkGrid
     problem: Problem
+    #: Where a network's cells are in the state (None for a tube).
+    layout: NetworkLayout | None = None
 
     def __call__(self, t, y, L) -> np.ndarray:
         """``dy/dt`` of absolute states ``y = (A, g)``, shape ``(M, 2, N)``, at times
-        ``t`` ``(M,)`` and lengths ``L`` ``(M, 1)``."""
+        ``t`` ``(M,)`` and lengths ``L`` ``(M, 1)`` (a network's: ``(M, edges)``)."""
         y = np.asarray(y, dtype=float)
         M = y.shape[0]
         t = np.broadcast_to(np.asarray(t, dtype=float).reshape(-1), (M,))
-        L = np.broadcast_to(np.asarray(L, dtype=float).reshape(-1), (M,))
+        L = self._lengths(L, M)
         out = _batched_tendencies(
             self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L)
         )
         return np.asarray(out)
+
+    def _lengths(self, L, M: int) -> np.ndarray:
+        """``L`` per state: ``(M,)`` for a tube, ``(M, edges)`` (padded) for a network."""
+        L = np.asarray(L, dtype=float)
+        if isinstance(self.grid, NetworkGrid):
+            return np.broadcast_to(L.reshape(-1, self.grid.n_edges), (M, self.grid.n_edges))
+        return np.broadcast_to(L.reshape(-1), (M,))
 
     def with_grid(self, **changes) -> Solver:
         """This solver on its grid with ``changes`` (e.g. ``rtol=1e-14`` for the stress solve)."""
@@ -133,7 +150,10 @@ class Solver:
         problem = self.problem
         if L is not None:
             problem = replace(problem, L0=float(L), rate=None)
-        res = integrate(tendencies, np.asarray(y0, dtype=float) - 1.0, t_save, problem, **options)
+        with one_blas_thread(self.grid):
+            res = integrate(
+                tendencies, np.asarray(y0, dtype=float) - 1.0, t_save, problem, **options
+            )
         res.y = res.y + 1.0
         res.stop = res.stop + 1.0
         return res
@@ -162,7 +182,7 @@ class Solver:
         y = np.asarray(y, dtype=float)
         M = y.shape[0]
         t = np.broadcast_to(np.asarray(t, dtype=float).reshape(-1), (M,))
-        L = np.broadcast_to(np.asarray(L, dtype=float).reshape(-1), (M,))
+        L = self._lengths(L, M)
         q, q_left, its = _batched_flux(
             self.problem, jnp.asarray(t), jnp.asarray(y - 1.0), jnp.asarray(L)
         )
@@ -202,20 +222,34 @@ def build_solver(
     """``(grid, solver)`` for ``scene`` with ``n`` points and ``method`` (default:
     the scene's; the travelling-wave code asks for ``"spectral"``, its dense
     operators being Fourier ones)."""
-    grid = SOLVERS[method or scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
-    tube, growth, flow = scene.tube, scene.growth, scene.flow
+    growth, flow = scene.growth, scene.flow
     area = math.pi * scene.parameters.a**2
+    inflow = dict(
+        q_net=flow.J_net / area if flow is not None else 0.0,
+        q_osc=flow.J_osc / area if flow is not None else 0.0,
+        omega=flow.omega_rad_per_s if flow is not None else 0.0,
+    )
+    if scene.tracer is not None:
+        inflow |= dict(tracer=True, tracer_D=scene.tracer.D, tracer_inflow=scene.tracer.inflow)
+    layout = None
+    if scene.network is not None:
+        grid, layout = network_grid(scene.network, scene.numerics.cells, a=scene.parameters.a)
+        length = dict(L0=padded_lengths(scene.network, grid.n_edges))
+    else:
+        grid = SOLVERS[method or scene.numerics.method](scene, n or scene.numerics.n, k_cut(scene))
+        length = dict(
+            L0=scene.tube.length_m,
+            rate=growth.rate_m_per_s if growth is not None else None,
+            L_final=growth.final_length_m if growth is not None else math.inf,
+        )
     solver = solver_for(
         grid,
         scene.parameters,
         scene.effects,
         scene.coupling,
         laws=scene.laws,
-        L0=tube.length_m,
-        rate=growth.rate_m_per_s if growth is not None else None,
-        L_final=growth.final_length_m if growth is not None else math.inf,
-        q_net=flow.J_net / area if flow is not None else 0.0,
-        q_osc=flow.J_osc / area if flow is not None else 0.0,
-        omega=flow.omega_rad_per_s if flow is not None else 0.0,
+        **length,
+        **inflow,
     )
+    solver = replace(solver, layout=layout)
     return grid, solver

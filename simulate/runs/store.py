@@ -143,6 +143,10 @@ class Storage:
         first = int(np.searchsorted(t, last_periods_start(result.scene, t, self.periods)))
         first = min(first, len(t) - 2)
         cut = slice(first, None)
+        nodes = {}  # a network's node values and a tracer, frame by frame too
+        for name in ("node_eps", "node_c", "tracer", "node_tracer"):
+            if getattr(result, name) is not None:
+                nodes[name] = getattr(result, name)[cut]
         return dataclasses.replace(
             result,
             t=t[cut],
@@ -150,6 +154,7 @@ class Storage:
             eps=result.eps[cut],
             c=result.c[cut],
             Q=result.Q[cut],
+            **nodes,
         )
 
 

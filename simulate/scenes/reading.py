@@ -1,39 +1,16 @@
 r"""Scenes: one TOML file that says everything about one run, validated at load time.
 
-A scene has the sections below; every key is optional and every section too,
-so an empty file is a valid scene (a periodic tube of :math:`2\lambda_{lin}`,
-Gaussian noise of standard deviation 0.01 on the radius, 60 linear periods,
-finite volumes, 256 points).  Lengths may be given in units of the linear
-wavelength :math:`\lambda_{lin}` and times in linear periods
+Every key is optional and every section too, so an empty file is a valid
+scene (a periodic tube of :math:`2\lambda_{lin}`, from noise).  Lengths may be
+given in units of the linear wavelength :math:`\lambda_{lin}` and times in linear periods
 :math:`2\pi/\omega`; both come from :func:`stability.spectrum.analyse`, computed
 once per load.  The dataclasses hold SI values only.
 
-==============  ==============================================================
-section         keys (default)
-==============  ==============================================================
-[parameters]    the names of :class:`stability.parameters.Parameters` (paper values)
-[model]         ``coupling`` ("local"); tables ``[model.laws]`` (laws that replace
-                the paper's: ``elastic``, ``activation``, ``softening``, ``release``,
-                see :mod:`stability.laws`) and ``[model.constants]`` (their own
-                constants, numbers)
-[effects]       one bool per name in :data:`stability.model.EFFECTS` (all true)
-[tube]          ``length`` in λ_lin (2.0) or ``length_m``; ``boundary`` ("periodic")
-[flow]          ``J_net``, ``J_osc`` in m³/s (0.0); ``omega`` ("linear" or rad/s);
-                required by, and only allowed with, ``boundary = "flow"``:
-                :math:`Q(0,t)=J_{net}+J_{osc}\cos\omega t`
-[growth]        ``final_length`` in λ_lin or ``final_length_m``; ``duration_periods``
-                or ``rate_m_per_s``: the tube grows linearly from its length
-[initial]       ``noise`` (0.01) or ``mode`` with ``amplitude`` (1e-6) or ``state``;
-                ``seed`` (0); ``noise_basis`` ("modes" or "white"); ``noise_modes``
-                (32); ``added_noise`` (0.0; with ``mode`` or ``state`` only): noise
-                of that standard deviation added on top, on ε *and* on c
-[run]           ``periods`` (60) or ``t_end_s``; ``save_every_s`` (period/10, else t_end/600)
-[numerics]      ``method`` ("fd", or "spectral" for a periodic tube); ``n`` (128 per
-                λ_lin of the tube); ``rtol`` (1e-5, relative to the deviation from the
-                uniform state) or ``dt_s`` (fixed steps); ``atol`` (1e-16);
-                ``stepper`` ("dopri5", "tsit5", "bs32", or "kvaerno5": implicit);
-                ``regularisation`` ("cutoff" or "resolve"); ``cutoff_fraction`` (1.0)
-==============  ==============================================================
+The sections are ``[parameters]``, ``[model]`` (with the tables ``[model.laws]``
+and ``[model.constants]``), ``[effects]``, ``[tube]`` or ``[network]``, ``[flow]``,
+``[growth]``, ``[initial]``, ``[run]``, ``[tracer]`` and ``[numerics]``; every key
+with its type, unit, default and meaning is in :data:`simulate.scenes.keys.KEYS`
+(the page ``docs/scenes.md``, printed by ``simulate scenes --keys``).
 
 Boundaries: ``"periodic"``; ``"closed"``, radius and concentration held at their
 equilibrium values at both ends (the paper's Methods; fluid still passes the
@@ -46,7 +23,7 @@ A ``noise`` start perturbs the radius only (the paper's start); ``added_noise``
 perturbs both fields of a ``mode`` or ``state`` start, so that a deterministic
 start (a travelling mode) is given a random spectrum to grow from.
 
-Errors are :class:`SceneError`, one line naming the file and the key.
+Errors are :class:`SceneError`, one line naming the file (or the override) and the key.
 """
 
 from __future__ import annotations
@@ -54,11 +31,14 @@ from __future__ import annotations
 import copy
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from simulate.scenes.keys import KEYS
+from simulate.scenes.network import network_table
 from stability.laws import PAPER_LAWS, Laws
 from stability.model import EFFECTS, Model
+from stability.network import Network
 from stability.parameters import Parameters
 
 __all__ = [
@@ -76,6 +56,7 @@ __all__ = [
     "Run",
     "Scene",
     "SceneError",
+    "Tracer",
     "Tube",
     "load_scene",
     "scene_from_dict",
@@ -88,36 +69,9 @@ STEPPERS: tuple[str, ...] = ("dopri5", "tsit5", "bs32", "kvaerno5")
 REGULARISATIONS: tuple[str, ...] = ("cutoff", "resolve")
 NOISE_BASES: tuple[str, ...] = ("modes", "white")
 
-#: The keys each section accepts.
+#: The keys each section accepts (their types, units, defaults: :data:`simulate.scenes.keys.KEYS`).
 SECTIONS: dict[str, tuple[str, ...]] = {
-    "parameters": (),  # checked by Parameters
-    "model": ("coupling", "laws", "constants"),
-    "effects": EFFECTS,
-    "tube": ("length", "length_m", "boundary"),
-    "flow": ("J_net", "J_osc", "omega"),
-    "growth": ("final_length", "final_length_m", "duration_periods", "rate_m_per_s"),
-    "initial": (
-        "noise",
-        "mode",
-        "amplitude",
-        "direction",
-        "state",
-        "seed",
-        "noise_basis",
-        "noise_modes",
-        "added_noise",
-    ),
-    "run": ("periods", "t_end_s", "save_every_s"),
-    "numerics": (
-        "method",
-        "n",
-        "rtol",
-        "atol",
-        "dt_s",
-        "stepper",
-        "regularisation",
-        "cutoff_fraction",
-    ),
+    section: tuple(k.name for k in keys) for section, keys in KEYS.items()
 }
 
 # Keys that say the same thing another way: an override of one drops the others
@@ -133,6 +87,10 @@ _ALTERNATIVES: dict[tuple[str, str], tuple[str, ...]] = {
     ("initial", "mode"): ("noise", "state"),
     ("initial", "amplitude"): ("noise", "state"),
     ("initial", "state"): ("noise", "mode", "amplitude", "direction"),
+    ("tracer", "position"): ("position_m",),
+    ("tracer", "position_m"): ("position",),
+    ("tracer", "width"): ("width_m",),
+    ("tracer", "width_m"): ("width",),
     ("run", "periods"): ("t_end_s",),
     ("run", "t_end_s"): ("periods",),
     ("numerics", "rtol"): ("dt_s",),
@@ -199,6 +157,22 @@ class Initial:
 
 
 @dataclass(frozen=True)
+class Tracer:
+    """A passive tracer carried by the flow (:mod:`stability.tracer`): its diffusivity
+    [m^2/s], its start (a Gaussian bump of ``peak`` and standard deviation
+    ``width_m`` in the distance along the tube or the network from ``position_m`` on
+    a tube or from the node ``node`` of a network) and the concentration of the
+    fluid that a flow end lets in."""
+
+    D: float
+    peak: float
+    width_m: float
+    inflow: float = 0.0
+    position_m: float | None = None
+    node: str | None = None
+
+
+@dataclass(frozen=True)
 class Run:
     """End time and save interval of a run (s)."""
 
@@ -208,7 +182,12 @@ class Run:
 
 @dataclass(frozen=True)
 class Numerics:
-    """Discretisation and time stepping; ``dt_s`` is None for error-controlled steps."""
+    """Discretisation and time stepping; ``dt_s`` is None for error-controlled steps.
+
+    On a network ``n`` is the number of cells of all edges, from ``cells_per_lambda``
+    (cells per lambda_lin on an edge of radius ``a``; None for a tube) and
+    ``cells``, the cells of each edge.
+    """
 
     method: str
     n: int
@@ -218,6 +197,8 @@ class Numerics:
     stepper: str
     regularisation: str
     cutoff_fraction: float
+    cells_per_lambda: float | None = None
+    cells: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -229,7 +210,7 @@ class Scene:
     parameters: Parameters
     coupling: str
     effects: frozenset[str]
-    tube: Tube
+    tube: Tube | None
     flow: Flow | None
     growth: Growth | None
     initial: Initial
@@ -240,6 +221,20 @@ class Scene:
     omega_rad_per_s: float | None
     band_edge_k_per_m: float | None
     laws: Laws = PAPER_LAWS
+    network: Network | None = None
+    tracer: Tracer | None = None
+    #: What loading changed on its own, one line each (printed as notes by the commands).
+    notes: tuple[str, ...] = field(default=(), compare=False)
+
+    @property
+    def is_network(self) -> bool:
+        """Whether this scene is a network of tubes (``[network]``) rather than one tube."""
+        return self.network is not None
+
+    @property
+    def length_m(self) -> float:
+        """The tube's (initial) length, or a network's total length [m]."""
+        return self.network.total_length_m if self.network is not None else self.tube.length_m
 
     @property
     def resolution_warning(self) -> str | None:
@@ -249,6 +244,15 @@ class Scene:
 
         if not self.lambda_lin_m:
             return None
+        if self.network is not None:
+            cells = self.numerics.cells_per_lambda
+            if cells >= MIN_POINTS_PER_LAMBDA:
+                return None
+            return (
+                f"{self.name}: [numerics] cells_per_lambda = {cells:g} is below the "
+                f"{MIN_POINTS_PER_LAMBDA} the convergence study needs (errors of eps above "
+                "~5 %)"
+            )
         cells = self.numerics.n * self.lambda_lin_m / self.tube.length_m
         if cells >= MIN_POINTS_PER_LAMBDA:
             return None
@@ -279,7 +283,11 @@ class Scene:
         initial |= {"seed": i.seed, "noise_basis": i.noise_basis, "noise_modes": i.noise_modes}
         if i.added_noise:  # absent when 0, so indices recorded before the key still match
             initial["added_noise"] = i.added_noise
-        numerics: dict = {"method": nu.method, "n": nu.n}
+        numerics: dict = {"method": nu.method}
+        if self.network is None:
+            numerics["n"] = nu.n
+        else:
+            numerics["cells_per_lambda"] = nu.cells_per_lambda
         numerics |= {"rtol": nu.rtol} if nu.dt_s is None else {"dt_s": nu.dt_s}
         numerics |= {
             "atol": nu.atol,
@@ -291,14 +299,23 @@ class Scene:
             "parameters": self.parameters.as_dict(),
             "model": {"coupling": self.coupling} | _laws_tables(self.laws),
             "effects": {e: e in self.effects for e in EFFECTS},
-            "tube": {"length_m": self.tube.length_m, "boundary": self.tube.boundary},
         }
+        if self.network is not None:
+            out["network"] = network_table(self.network)
+        else:
+            out["tube"] = {"length_m": self.tube.length_m, "boundary": self.tube.boundary}
         if self.flow is not None:
             f = self.flow
             out["flow"] = {"J_net": f.J_net, "J_osc": f.J_osc, "omega": f.omega_rad_per_s}
         if self.growth is not None:
             g = self.growth
             out["growth"] = {"final_length_m": g.final_length_m, "rate_m_per_s": g.rate_m_per_s}
+        if self.tracer is not None:
+            tr = self.tracer
+            out["tracer"] = {"D": tr.D, "peak": tr.peak, "width_m": tr.width_m, "inflow": tr.inflow}
+            out["tracer"] |= (
+                {"node": tr.node} if tr.node is not None else {"position_m": tr.position_m}
+            )
         out["initial"] = initial
         out["run"] = {"t_end_s": self.run.t_end_s, "save_every_s": self.run.save_every_s}
         out["numerics"] = numerics
@@ -337,6 +354,10 @@ def load_scene(source: str | Path, overrides: Sequence[str] = ()) -> Scene:
         ``"section.key=VALUE"`` items applied before validation; VALUE is read as
         a TOML value, else taken as a bare string.  An override replaces the
         file's value and its alternative forms (``length`` for ``length_m``, ...).
+        ``"~section.key"`` removes a key (``--unset``).  An error in a key an
+        override set names the override (``--set tube.length=-1: ...``).  Once an
+        override changes ``[model.laws]``, the file's constants that no law uses
+        any more are dropped, each with a line in :attr:`Scene.notes`.
 
     Raises
     ------
@@ -373,10 +394,12 @@ def scene_from_dict(
     """Validate a scene given as TOML-like data (as :meth:`Scene.to_dict` returns).
 
     ``source`` names the scene in error messages and gives :attr:`Scene.name`.
+    An ``[initial] state`` file need not exist any more (the data may be a run's
+    record, made where the file was), unless an override sets it.
     """
     from simulate.scenes.rules import build
 
-    return build(copy.deepcopy(dict(data)), source, source, overrides)
+    return build(copy.deepcopy(dict(data)), source, source, overrides, check_files=False)
 
 
 def _one_line(exc: Exception) -> str:

@@ -30,10 +30,11 @@ from simulate.scenes.reading import (
     Run,
     Scene,
     SceneError,
+    Tracer,
     Tube,
     _one_line,
 )
-from stability.laws import LawError
+from stability.laws import LawError, names_in
 from stability.model import COUPLINGS, EFFECTS, Model, model_from_table
 from stability.parameters import ParameterError, Parameters
 from stability.spectrum import Spectrum
@@ -42,34 +43,97 @@ from stability.spectrum import analyse_stored as analyse  # a scene's numbers, k
 __all__ = ["build"]
 
 
-def _apply_overrides(data: dict, overrides: Sequence[str], where: str) -> dict:
+def _apply_overrides(data: dict, overrides: Sequence[str], where: str) -> tuple[dict, dict]:
+    """``data`` with ``overrides`` applied, and who set what.
+
+    An item is ``section.key=VALUE`` (VALUE read as TOML, else a bare string)
+    or ``~section.key``, which removes the key (``--unset``).  Returns the data
+    and ``{(section, key): label}`` for every key an override set or removed,
+    ``label`` the override as the command line spells it (``--set tube.length=3``),
+    for messages that blame the override rather than the file.
+    """
     replaced: dict[str, dict] = {}
+    labels: dict[tuple[str, str], str] = {}
     for item in overrides:
-        path, sep, text = item.partition("=")
+        unset = item.startswith("~")
+        path, sep, text = (item[1:], "", "") if unset else item.partition("=")
+        label = f"--unset {path.strip()}" if unset else f"--set {item.strip()}"
         section, dot, key = path.strip().partition(".")
         sub, _, law = key.partition(".")
         if section == "model" and sub in ("laws", "constants") and law:
             # model.laws.NAME / model.constants.NAME: one level deeper.
             section, key = f"model.{sub}", law
-        if not (sep and dot and section and key) or "." in key:
-            raise SceneError(f"{where}: malformed override {item!r}; expected section.key=VALUE")
-        try:
-            value = tomllib.loads(f"v = {text.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()
+        if not ((sep or unset) and dot and section and key) or "." in key or (unset and "=" in key):
+            expected = "SECTION.KEY" if unset else "SECTION.KEY=VALUE"
+            raise SceneError(f"{label}: malformed override; expected {expected}")
+        labels[section, key] = label
+        if unset:
+            _unset(data, section, key)
+            replaced.get(section, {}).pop(key, None)
+            continue
         if section.startswith("model."):
             table = data.setdefault("model", {})
             table = table.setdefault(section.split(".")[1], {}) if isinstance(table, dict) else None
         else:
             table = data.setdefault(section, {})
         if not isinstance(table, dict):
-            raise SceneError(f"{where}: [{section}] must be a table, got {_fmt(table)}")
+            raise SceneError(f"{label}: [{section}] must be a table, got {_fmt(table)}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
         mine = replaced.setdefault(section, {})
         for other in _ALTERNATIVES.get((section, key), ()):
             if other not in mine:
                 table.pop(other, None)
         table[key] = mine[key] = value
-    return data
+    return data, labels
+
+
+def _unset(data: dict, section: str, key: str) -> None:
+    """Remove ``key`` of ``section`` (``model.laws``: a table of ``[model]``); a
+    section left empty goes too, so that unsetting all of ``[growth]`` removes the growth."""
+    outer, _, inner = section.partition(".")
+    table = data.get(outer)
+    if inner and isinstance(table, dict):
+        table = table.get(inner)
+    if not isinstance(table, dict):
+        return
+    table.pop(key, None)
+    if not inner and not table:
+        del data[outer]
+
+
+def _blame(labels: dict, section: str, key: str | None = None) -> str | None:
+    """The override that set ``key`` of ``section`` (any key of it when None)."""
+    if key is not None:
+        return labels.get((section, key))
+    return next((lab for (sec, _), lab in labels.items() if sec.partition(".")[0] == section), None)
+
+
+def _drop_unused_constants(data: dict, labels: dict) -> list[str]:
+    """Remove the file's ``[model.constants]`` that no law uses once an override
+    has changed the laws; one note per constant dropped.
+
+    ``--set model.laws.activation='"c"'`` on the Hill scene leaves its ``n`` and
+    ``K`` unused: they belonged to the law replaced, so they go (with a note)
+    instead of failing.  A constant that an override sets, or that the file's own
+    laws leave unused, is still an error (a typo).
+    """
+    if not any(section == "model.laws" for section, _ in labels):
+        return []
+    model = data.get("model")
+    if not isinstance(model, dict):
+        return []
+    laws, constants = model.get("laws", {}), model.get("constants", {})
+    if not (isinstance(laws, dict) and isinstance(constants, dict)):
+        return []
+    used = set().union(*(names_in(text) for text in laws.values() if isinstance(text, str)))
+    notes = []
+    for name in [c for c in constants if c not in used and ("model.constants", c) not in labels]:
+        del constants[name]
+        notes.append(f"[model.constants] {name} is used by no law after the overrides; dropped")
+    return notes
 
 
 # ----------------------------------------------------------------------
@@ -91,19 +155,21 @@ def _fmt(value: object) -> str:
 class _Table:
     """Typed access to one section, with messages naming the file and the key."""
 
-    def __init__(self, where: str, section: str, table: dict) -> None:
+    def __init__(self, where: str, section: str, table: dict, labels: dict | None = None) -> None:
         self.where, self.section, self.table = where, section, table
+        self.labels = labels or {}
         for key in table:
             if key not in SECTIONS[section]:
                 raise self.error(
                     f"unknown key [{section}] {key}; known: {', '.join(SECTIONS[section])}",
                     plain=True,
+                    key=key,
                 )
 
-    def error(self, text: str, *, plain: bool = False) -> SceneError:
-        return SceneError(
-            f"{self.where}: {text}" if plain else f"{self.where}: [{self.section}] {text}"
-        )
+    def error(self, text: str, *, plain: bool = False, key: str | None = None) -> SceneError:
+        """A one-line error naming the file, or the override that set ``key``."""
+        who = (key is not None and _blame(self.labels, self.section, key)) or self.where
+        return SceneError(f"{who}: {text}" if plain else f"{who}: [{self.section}] {text}")
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -124,32 +190,34 @@ class _Table:
     ) -> float:
         value = self.table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise self.error(f"{key} must be a number, got {_fmt(value)}")
+            raise self.error(f"{key} must be a number, got {_fmt(value)}", key=key)
         if not math.isfinite(value):
-            raise self.error(f"{key} must be finite, got {_fmt(value)}")
+            raise self.error(f"{key} must be finite, got {_fmt(value)}", key=key)
         if low is not None and (value <= low if strict else value < low):
-            raise self.error(f"{key} must be {'>' if strict else '>='} {low:g}, got {_fmt(value)}")
+            raise self.error(
+                f"{key} must be {'>' if strict else '>='} {low:g}, got {_fmt(value)}", key=key
+            )
         return float(value)
 
     def integer(self, key: str, default: int, *, low: int) -> int:
         value = self.table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise self.error(f"{key} must be an integer, got {_fmt(value)}")
+            raise self.error(f"{key} must be an integer, got {_fmt(value)}", key=key)
         if value < low:
-            raise self.error(f"{key} must be >= {low}, got {_fmt(value)}")
+            raise self.error(f"{key} must be >= {low}, got {_fmt(value)}", key=key)
         return int(value)
 
     def choice(self, key: str, default: str, choices: Sequence[str]) -> str:
         value = self.table.get(key, default)
         if not isinstance(value, str) or value not in choices:
             known = ", ".join(json.dumps(c) for c in choices)
-            raise self.error(f"{key} must be one of {known}, got {_fmt(value)}")
+            raise self.error(f"{key} must be one of {known}, got {_fmt(value)}", key=key)
         return value
 
     def boolean(self, key: str, default: bool) -> bool:
         value = self.table.get(key, default)
         if not isinstance(value, bool):
-            raise self.error(f"{key} must be true or false, got {_fmt(value)}")
+            raise self.error(f"{key} must be true or false, got {_fmt(value)}", key=key)
         return value
 
 
@@ -196,39 +264,75 @@ def _model(m: _Table, params: Parameters, coupling: str, effects: frozenset[str]
     try:
         return model_from_table(m.table, coupling, effects, params.as_dict())
     except LawError as exc:
-        raise SceneError(f"{m.where}: {exc}") from None
+        key = str(exc).partition(":")[0]  # model.laws.NAME or model.constants.NAME
+        section, _, name = key.rpartition(".")
+        # a law that names a constant an override removed blames the removal
+        gone = [lab for (sec, k), lab in m.labels.items() if sec == "model.constants"
+                and lab.startswith("--unset") and f"unknown name {k!r}" in str(exc)]  # fmt: skip
+        who = _blame(m.labels, section, name) or next(iter(gone), None) or m.where
+        raise SceneError(f"{who}: {exc}") from None
 
 
-def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scene:
-    data = _apply_overrides(data, overrides, where)
+def build(
+    data: dict, source: str, where: str, overrides: Sequence[str], *, check_files: bool = True
+) -> Scene:
+    """The validated :class:`Scene` of ``data`` with ``overrides`` applied.
+
+    ``check_files=False`` (a scene recorded with a run's results) does not ask
+    that an ``[initial] state`` file still exist, unless an override names it:
+    the run it started from may have been moved or removed since.
+    """
+    data, labels = _apply_overrides(data, overrides, where)
+    notes = _drop_unused_constants(data, labels)
     for name, table in data.items():
         if name not in SECTIONS:
             raise SceneError(
-                f"{where}: unknown section [{name}]; known: "
+                f"{_blame(labels, name) or where}: unknown section [{name}]; known: "
                 + ", ".join(f"[{s}]" for s in SECTIONS)
             )
         if not isinstance(table, dict):
             raise SceneError(f"{where}: [{name}] must be a table, got {_fmt(table)}")
     s = {name: data.get(name, {}) for name in SECTIONS}
 
+    def table(name: str) -> _Table:
+        return _Table(where, name, s[name], labels)
+
     try:
         params = Parameters.from_mapping(s["parameters"])
     except ParameterError as exc:
-        raise SceneError(f"{where}: [parameters] {_one_line(exc)}") from None
-    m = _Table(where, "model", s["model"])
+        named = [k for (sec, k) in labels if sec == "parameters" and repr(k) in str(exc)]
+        who = labels["parameters", named[0]] if named else where
+        raise SceneError(f"{who}: [parameters] {_one_line(exc)}") from None
+    m = table("model")
     coupling = m.choice("coupling", "local", COUPLINGS)
-    t = _Table(where, "effects", s["effects"])
+    t = table("effects")
     effects = frozenset(e for e in EFFECTS if t.boolean(e, True))
     model = _model(m, params, coupling, effects)
     units = _Units(*_spectrum(params, model))
 
-    tube, flow = _tube_and_flow(where, s, units, has_flow="flow" in data)
-    growth = (
-        _growth(_Table(where, "growth", s["growth"]), tube, units) if "growth" in data else None
-    )
-    run = _run(_Table(where, "run", s["run"]), units)
-    numerics = _numerics(_Table(where, "numerics", s["numerics"]), tube, run, units)
-    initial = _initial(_Table(where, "initial", s["initial"]), numerics)
+    network = None
+    if "network" in data:
+        if "tube" in data:
+            raise SceneError(f"{where}: [tube] and [network] are both given; give one")
+        network, flow = _network_and_flow(where, s, units, params, source, "flow" in data)
+        tube = None
+        if "growth" in data:
+            raise SceneError(f"{where}: [growth] is a tube's; a network does not grow")
+        growth = None
+    else:
+        tube, flow = _tube_and_flow(table, units, has_flow="flow" in data)
+        growth = _growth(table("growth"), tube, units) if "growth" in data else None
+    run = _run(table("run"), units)
+    nu = table("numerics")
+    if network is None:
+        numerics = _numerics(nu, tube, run, units)
+    else:
+        numerics = _network_numerics(nu, network, run, units, params, model)
+    check_state = check_files or ("initial", "state") in labels
+    initial = _initial(table("initial"), numerics, network is not None, check_state)
+    tracer = None
+    if "tracer" in data:
+        tracer = _tracer(table("tracer"), params, units, tube, network)
     return Scene(
         name=Path(source).stem,
         source=source,
@@ -246,13 +350,14 @@ def build(data: dict, source: str, where: str, overrides: Sequence[str]) -> Scen
         period_s=units.period_s,
         omega_rad_per_s=units.omega,
         band_edge_k_per_m=units.band_edge,
+        network=network,
+        tracer=tracer,
+        notes=tuple(notes),
     )
 
 
-def _tube_and_flow(
-    where: str, s: dict, units: _Units, *, has_flow: bool
-) -> tuple[Tube, Flow | None]:
-    t = _Table(where, "tube", s["tube"])
+def _tube_and_flow(table, units: _Units, *, has_flow: bool) -> tuple[Tube, Flow | None]:
+    t = table("tube")
     boundary = t.choice("boundary", "periodic", BOUNDARIES)
     if t.one_of("length", "length_m") == "length_m":
         length_m = t.number("length_m", low=0)
@@ -263,9 +368,40 @@ def _tube_and_flow(
         raise t.error('boundary = "flow" needs a [flow] section')
     if not has_flow:
         return tube, None
-    f = _Table(where, "flow", s["flow"])
+    f = table("flow")
     if boundary != "flow":
         raise f.error(f'needs boundary = "flow" in [tube], got {_fmt(boundary)}')
+    return tube, _flow(f, units)
+
+
+def _network_and_flow(
+    where: str, s: dict, units: _Units, params: Parameters, source: str, has_flow: bool
+):
+    """The scene's :class:`~stability.network.Network` and its ``[flow]`` (needed by,
+    and only allowed with, a ``"flow"`` end)."""
+    from simulate.scenes.network import bag_defaults, build_network
+
+    path = Path(source)
+    base = path.parent if path.is_file() else Path.cwd()
+    table = s["network"]
+    if not isinstance(table, dict):
+        raise SceneError(f"{where}: [network] must be a table, got {_fmt(table)}")
+    network = build_network(
+        table, where, lambda_lin_m=units.lambda_lin_m, a=params.a, base_dir=base,
+        reason=units.reason, bags=bag_defaults(params, units.lambda_lin_m),
+    )  # fmt: skip
+    flows = [network.nodes[i] for i in network.nodes_of_kind("flow")]
+    if flows and not has_flow:
+        raise SceneError(f'{where}: [network] node {flows[0]}: end = "flow" needs a [flow] section')
+    if not has_flow:
+        return network, None
+    f = _Table(where, "flow", s["flow"])
+    if not flows:
+        raise f.error('needs a node with end = "flow" in [network]')
+    return network, _flow(f, units)
+
+
+def _flow(f: _Table, units: _Units) -> Flow:
     omega = f.table.get("omega", "linear")
     if omega == "linear":
         if units.omega is None:
@@ -278,9 +414,47 @@ def _tube_and_flow(
         if isinstance(omega, str):
             raise f.error(f'omega must be "linear" or a number in rad/s, got {_fmt(omega)}')
         omega_rad = f.number("omega", low=0, strict=False)
-    return tube, Flow(
+    return Flow(
         J_net=f.number("J_net", 0.0), J_osc=f.number("J_osc", 0.0), omega_rad_per_s=omega_rad
     )
+
+
+#: A tracer's default peak concentration: small, so that the error control (relative
+#: to the size of the whole state) stays set by the wall's deviation; the tracer is
+#: passive and linear, so its fields scale with the peak.
+TRACER_PEAK = 1e-3
+
+
+def _tracer(t: _Table, params: Parameters, units: _Units, tube, network) -> Tracer:
+    """``[tracer]``: a passive tracer's diffusivity, start and inflow."""
+    D = t.number("D", params.D, low=0)
+    peak = t.number("peak", TRACER_PEAK, low=0)
+    inflow = t.number("inflow", 0.0, low=0, strict=False)
+    if t.one_of("width", "width_m") == "width_m":
+        width = t.number("width_m", low=0)
+    else:
+        width = units.length(t, "width", t.number("width", 0.25, low=0))
+    if network is not None:
+        for key in ("position", "position_m"):
+            if t.has(key):
+                raise t.error(f"{key} is a tube's; a network's tracer starts at a node")
+        node = t.table.get("node", str(network.nodes[0]))
+        if str(node) not in map(str, network.nodes):
+            raise t.error(f"node = {_fmt(node)} is not a node of the network")
+        return Tracer(D, peak, width, inflow, node=str(node))
+    if t.has("node"):
+        raise t.error("node is a network's; a tube's tracer starts at position")
+    if t.one_of("position", "position_m") == "position_m":
+        position = t.number("position_m", low=0, strict=False)
+    elif t.has("position"):
+        position = units.length(t, "position", t.number("position", low=0, strict=False))
+    else:
+        position = tube.length_m / 2
+    if position > tube.length_m:
+        raise t.error(
+            f"position {position:.6g} m lies beyond the tube's length {tube.length_m:.6g} m"
+        )
+    return Tracer(D, peak, width, inflow, position_m=position)
 
 
 def _growth(g: _Table, tube: Tube, units: _Units) -> Growth:
@@ -348,14 +522,7 @@ def _numerics(nu: _Table, tube: Tube, run: Run, units: _Units) -> Numerics:
     n = nu.integer("n", default_n(tube.length_m, units.lambda_lin_m), low=8)
     if method == "spectral" and n % 2:
         raise nu.error(f'n must be even for method = "spectral", got {n}')
-    dt = None
-    if nu.one_of("rtol", "dt_s") == "dt_s":
-        dt = nu.number("dt_s", low=0)
-        if dt > run.t_end_s:
-            raise nu.error(f"dt_s must be <= t_end_s = {run.t_end_s:.6g}, got {_fmt(dt)}")
-    rtol = nu.number("rtol", 1e-5, low=0)
-    if rtol >= 1:
-        raise nu.error(f"rtol must be < 1, got {_fmt(rtol)}")
+    dt, rtol = _stepping(nu, run)
     return Numerics(
         method=method,
         n=n,
@@ -368,8 +535,119 @@ def _numerics(nu: _Table, tube: Tube, run: Run, units: _Units) -> Numerics:
     )
 
 
-def _initial(i: _Table, numerics: Numerics) -> Initial:
-    n = numerics.n
+#: The default resolution of a network: cells per lambda_lin on an edge of radius a
+#: (scaled on the others by their band edge, :func:`simulate.scenes.network.edge_cells`).
+#: The finite-volume operator has no mode in the short-wave band while 2 / dz stays
+#: below the band's edge, 86.7 cells per lambda_lin at the paper's parameters; 64 keeps
+#: a margin (26 %) and is 1.4e-2 from the model's converged run on the Fig 3 tube,
+#: where the tube's default (128 cells with the cut-off) is 5e-3 (docs/networks.md).
+CELLS_PER_LAMBDA = 64
+#: The fewest cells per lambda_lin a network's default may fall to (where the band
+#: edge is close): below it, lambda_lin itself is badly resolved.
+MIN_CELLS_PER_LAMBDA = 16
+
+
+def _stepping(nu: _Table, run: Run) -> tuple[float | None, float]:
+    """``(dt_s, rtol)`` of ``[numerics]``: fixed steps (``dt_s``) or the tolerance."""
+    dt = None
+    if nu.one_of("rtol", "dt_s") == "dt_s":
+        dt = nu.number("dt_s", low=0)
+        if dt > run.t_end_s:
+            raise nu.error(f"dt_s must be <= t_end_s = {run.t_end_s:.6g}, got {_fmt(dt)}")
+    rtol = nu.number("rtol", 1e-5, low=0)
+    if rtol >= 1:
+        raise nu.error(f"rtol must be < 1, got {_fmt(rtol)}")
+    return dt, rtol
+
+
+def _network_numerics(
+    nu: _Table, network, run: Run, units: _Units, params: Parameters, model: Model
+) -> Numerics:
+    """``[numerics]`` of a network: finite volumes, cells per lambda_lin, no cut-off
+    projection (the resolution stays below every edge's short-wave band)."""
+    from simulate.scenes.network import edge_cells
+    from stability.spectrum import analyse as analyse_at
+
+    method = nu.choice("method", "fd", METHODS)
+    if method != "fd":
+        raise nu.error(f'method = {_fmt(method)} is a tube\'s; a network takes "fd"')
+    if nu.has("n"):
+        raise nu.error("n is a tube's number of cells; a network takes cells_per_lambda")
+    if units.lambda_lin_m is None:
+        raise nu.error(
+            f"a network's cells are counted per lambda_lin, which these parameters do not "
+            f"have ({units.reason})"
+        )
+    regularisation = nu.choice("regularisation", "cutoff", REGULARISATIONS)
+    fraction = nu.number("cutoff_fraction", 1.0, low=0)
+    edges: dict = {}
+
+    def band_edge(a):
+        """The band edge at radius ``a`` (``None``: the parameter's)."""
+        if a not in edges:
+            p = params if a is None else params.replace(a=a)
+            edges[a] = analyse_at(p, model).stationary_band_edge_k_per_m
+        return edges[a]
+
+    k_ref = band_edge(None)
+    limit = None
+    if k_ref is not None and regularisation == "cutoff":
+        # 2 / dz below the cut on an edge of radius a: the finite-volume grid's own cut-off
+        limit = fraction * k_ref * units.lambda_lin_m / 2
+    if limit is not None and 0.9 * limit < MIN_CELLS_PER_LAMBDA:
+        raise nu.error(
+            f"the stationary band of these parameters starts at a wavelength of "
+            f"{2 * math.pi / (fraction * k_ref) / units.lambda_lin_m:.3g} lambda_lin, so any "
+            f"grid of {MIN_CELLS_PER_LAMBDA} or more cells per lambda_lin resolves it (a network "
+            'has no cut-off projection); give regularisation = "resolve" to run it anyway'
+        )
+    default = CELLS_PER_LAMBDA if limit is None else min(CELLS_PER_LAMBDA, 0.9 * limit)
+    cells_per_lambda = nu.number("cells_per_lambda", default, low=0)
+    cells = edge_cells(network, cells_per_lambda, units.lambda_lin_m, band_edge)
+    if limit is not None:
+        for e, (n, L, a) in enumerate(zip(cells, network.lengths_m, network.radii_m, strict=True)):
+            k = band_edge(a)
+            if k is None or 2 * n / L <= fraction * k:
+                continue
+            what = (
+                f"cells_per_lambda = {cells_per_lambda:g}"
+                if nu.has("cells_per_lambda")
+                else f"its {n} cells"
+            )
+            if n == 2:
+                raise nu.error(
+                    f"edge {network.edge_name(e)} ({L / units.lambda_lin_m:.4g} lambda_lin) is "
+                    f"too short for the grid: two cells resolve the short-wave band (edge "
+                    f"{fraction * k:.4g} 1/m at radius {a:g} m); it needs a length of at "
+                    f"least {4 / (fraction * k) / units.lambda_lin_m:.4g} lambda_lin, or "
+                    'regularisation = "resolve"'
+                )
+            raise nu.error(
+                f"{what} resolves the short-wave band on edge {network.edge_name(e)} "
+                f"(2/dz = {2 * n / L:.4g} 1/m above the band edge {fraction * k:.4g} 1/m); "
+                f"give at most cells_per_lambda = {0.9 * limit:.0f}, or "
+                'regularisation = "resolve"'
+            )
+    dt, rtol = _stepping(nu, run)
+    return Numerics(
+        method="fd",
+        n=sum(cells),
+        rtol=rtol,
+        atol=nu.number("atol", 1e-16, low=0),
+        dt_s=dt,
+        stepper=nu.choice("stepper", "dopri5", STEPPERS),
+        regularisation=regularisation,
+        cutoff_fraction=fraction,
+        cells_per_lambda=cells_per_lambda,
+        cells=cells,
+    )
+
+
+def _initial(
+    i: _Table, numerics: Numerics, network: bool = False, check_state: bool = True
+) -> Initial:
+    # a network's noise modes and its grid are counted per two lambda_lin (the Fig 3 tube)
+    n = 2 * numerics.cells_per_lambda if network else numerics.n
     basis = i.choice("noise_basis", "modes", NOISE_BASES)
     count = i.integer("noise_modes", 32, low=1)
     seed = i.integer("seed", 0, low=0)
@@ -381,13 +659,13 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
         path = i.table["state"]
         if not isinstance(path, str) or not path:
             raise i.error(f"state must be the path of a run's .npz, got {_fmt(path)}")
-        if not Path(path).is_file():
-            raise i.error(f"state = {path!r}: no such file")
+        if check_state and not Path(path).is_file():
+            raise i.error(f"state = {path!r}: no such file", key="state")
         return Initial("state", 0.0, 0, seed, basis, count, 0, state=path, added_noise=added)
     which = i.one_of("noise", "mode")
     if which == "mode":
         mode = i.integer("mode", 1, low=1)
-        if 2 * mode >= n:
+        if not network and 2 * mode >= n:
             raise i.error(f"mode = {mode} is not resolved by n = {n} points; needs n > {2 * mode}")
         amplitude = i.number("amplitude", 1e-6)
         if not 0 < abs(amplitude) < 1:
@@ -395,6 +673,8 @@ def _initial(i: _Table, numerics: Numerics) -> Initial:
         direction = i.integer("direction", 0, low=-1)
         if direction not in (-1, 0, 1):
             raise i.error(f"direction must be -1, 0 or 1, got {direction}")
+        if direction and network:
+            raise i.error("direction needs a periodic tube; a network's mode j is its own shape")
         return Initial("mode", amplitude, mode, seed, basis, count, direction, added_noise=added)
     if i.has("added_noise"):
         raise i.error(

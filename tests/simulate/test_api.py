@@ -108,12 +108,12 @@ def test_the_three_spellings_of_overrides_give_one_scene():
     ("scene", "overrides", "words"),
     [
         ("no_such_scene", None, ["'no_such_scene'", "shipped: "]),
-        ("fig3", {"tube.lenght": 2}, ["fig3.toml", "[tube] lenght", "known: length"]),
-        ("fig3", {"tub": {"length": 2}}, ["fig3.toml", "unknown section [tub]"]),
+        ("fig3", {"tube.lenght": 2}, ["--set tube.lenght=2:", "[tube] lenght", "known: length"]),
+        ("fig3", {"tub": {"length": 2}}, ["--set tub.length=2:", "unknown section [tub]"]),
         ("fig3", {"length": 2}, ["'length' is not section.key"]),
         ("fig3", {"tube.length": [1, 2]}, ["tube.length = [1, 2]", "a number, a boolean"]),
         ("fig3", [3], ["'section.key=VALUE'", "got 3"]),
-        ("fig3", {"tube.length": "long"}, ["fig3.toml", "[tube] length must be a number"]),
+        ("fig3", {"tube.length": "long"}, ['--set tube.length="long":', "length must be a number"]),
     ],
 )
 def test_bad_scenes_and_overrides_are_one_line_scene_errors(scene, overrides, words):

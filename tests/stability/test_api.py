@@ -96,8 +96,8 @@ def test_scene_file_parameters_coupling_and_effects(tmp_path):
     scene = tmp_path / "scene.toml"
     scene.write_text(
         "[parameters]\nmu = 2e-3\nsigma0 = 25\n[model]\ncoupling = 'local'\n"
-        "[effects]\ntaylor_dispersion = false\n[tube]\nlength = 3.0\n"
-    )
+        "[effects]\ntaylor_dispersion = false\n[tube]\nlength_m = 0.02\n[run]\nt_end_s = 1e3\n"
+    )  # a stationary instability: no lambda_lin or period to give lengths and times in
     params = Parameters(mu=2e-3, sigma0=25.0)
     model = Model(effects=Model().effects - {"taylor_dispersion"})
     expected = spectrum_of(params, model)
@@ -129,11 +129,11 @@ def test_scene_data_is_what_simulate_reads(tmp_path):
     [
         ("[parameters]\nnu = 1\n", "'nu'"),
         ("[parameters]\nmu = 0\n", "'mu'"),
-        ("[model]\ncoupling = 'both'\n", "'both'"),
-        ("[effects]\nmagic = true\n", "'magic'"),
+        ("[model]\ncoupling = 'both'\n", '"both"'),
+        ("[effects]\nmagic = true\n", "magic"),
         ("[effects]\ndiffusion = 1\n", "diffusion"),
         ("parameters = 3\n", "[parameters]"),
-        ("not toml [", "not TOML"),
+        ("not toml [", "not valid TOML"),
     ],
 )
 def test_bad_scene_names_the_file_and_the_key(tmp_path, text, named):
@@ -143,7 +143,7 @@ def test_bad_scene_names_the_file_and_the_key(tmp_path, text, named):
         stability.analyse(scene=scene)
     message = str(info.value)
     assert named in message and "\n" not in message
-    assert "bad.toml" in message or named == "'both'"
+    assert "bad.toml" in message
 
 
 def test_missing_scene_is_a_value_error(tmp_path):
@@ -184,3 +184,33 @@ def test_the_docstring_examples_hold():
 
     result = doctest.testmod(stability.api, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted >= 5
+
+
+def test_stability_and_simulate_accept_and_refuse_the_same_scenes(tmp_path):
+    from simulate.scenes.reading import SceneError, load_scene
+
+    assert stability.analyse(scene="hill").period_s == load_scene("hill").period_s  # a name
+    for text in ('[tube]\nboundary = "close"\n', "[numerics]\nn = 4\n", "[tube]\nlenght = 2\n"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(SceneError) as by_simulate:
+            load_scene(bad)
+        with pytest.raises(ValueError) as by_stability:
+            stability.analyse(scene=bad)
+        assert str(by_stability.value) == str(by_simulate.value)
+
+
+def test_the_theory_never_imports_simulate_or_jax():
+    # a fresh process: importing stability and analysing (no scene) loads neither
+    code = (
+        "import sys, stability\n"
+        "stability.analyse(mu=2e-3); stability.dispersion([884.0])\n"
+        "import stability.model, stability.linear, stability.spectrum, stability.closed_forms\n"
+        "import stability.phase_diagram, stability.laws, stability.identities, stability.cli\n"
+        "import stability.network\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('simulate', 'jax', 'jaxlib'))\n"
+        "print(bad)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

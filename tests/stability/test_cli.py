@@ -173,3 +173,16 @@ def test_argparse_errors_exit_2(env):
 def test_main_returns_2_in_process(capsys):
     assert main(["report", "--param", "nope=1"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_scene_takes_a_shipped_name_and_simulates_rules(tmp_path, capsys):
+    assert main(["lambda-lin", "--scene", "hill", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["period_s"] > 112
+    close = tmp_path / "close.toml"
+    close.write_text('[tube]\nboundary = "close"\n')
+    assert main(["report", "--scene", str(close)]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f'stability: error: {close}: [tube] boundary must be one of "periodic", "closed", '
+        '"sealed", "flow", got "close"\n'
+    )

@@ -201,7 +201,7 @@ def test_report_on_a_variant_scene_says_what_differs(tmp_path):
     "text,message",
     [
         ('[model.laws]\nactivation = "c.real"\n', "model.laws.activation: attribute access"),
-        ("[model.laws\n", "is not TOML"),
+        ("[model.laws\n", "not valid TOML"),
         ('[model.laws]\nrelease = "2*eps + 3"\n', "model.laws.release: must equal 1"),
     ],
 )

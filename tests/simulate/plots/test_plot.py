@@ -189,7 +189,7 @@ def test_sweep_picture_has_wave_size_against_the_swept_value(tmp_path, capsys):
     points = fig.axes[1].get_lines()[0]
     np.testing.assert_array_equal(points.get_xdata(), [1.0, 2.0, 3.0, 4.0])
     np.testing.assert_allclose(points.get_ydata(), [2.0, 1.0, 1.0, 1.0], rtol=1e-12)
-    assert fig.axes[1].get_xlabel() == "tube.length"
+    assert fig.axes[1].get_xlabel() == "tube.length [lambda_lin]"
     assert main(["plot", str(directory)]) == 0
     not_blank(tmp_path / "sweep.png")  # default: DIR.png beside DIR
 

@@ -156,11 +156,11 @@ def test_output_folders_are_made_and_the_name_is_the_one_written(tmp_path):
 def test_a_write_failing_at_the_end_saves_the_result_elsewhere(tmp_path, monkeypatch, capsys):
     real, calls = cli.save_result, []
 
-    def full_disk(result, path):
+    def full_disk(result, path, **options):
         calls.append(path)
         if len(calls) == 1:
             raise OSError(28, "No space left on device", str(path))
-        return real(result, path)
+        return real(result, path, **options)
 
     monkeypatch.setattr(cli, "save_result", full_disk)
     monkeypatch.chdir(tmp_path)

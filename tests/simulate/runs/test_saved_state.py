@@ -80,3 +80,22 @@ def test_another_tube_is_one_line_and_exit_2(tmp_path):
         assert p.returncode == 2, p.stderr
         assert words in p.stderr and "Traceback" not in p.stderr
         assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_a_continued_run_opens_after_its_start_is_gone(tmp_path):
+    # its recorded scene names a state file that was moved: the record still loads,
+    # with its linear scales (the picture's window of ten periods), and a new run
+    # from the record is still refused at load
+    import simulate
+    from simulate.plots.run import read_run, run_view
+
+    first = simulate.run("fig3", [*BASE, "run.periods=0.5"])
+    start = first.save(tmp_path / "a.npz")
+    then = simulate.run("fig3", [*BASE, "run.periods=0.5", f'initial.state="{start}"'])
+    saved = then.save(tmp_path / "b.npz")
+    start.unlink()
+    back = simulate.load_result(saved)
+    assert back.scene.initial.state == str(start) and back.scene.period_s == then.scene.period_s
+    assert run_view(read_run(saved)).period_s == then.scene.period_s
+    with pytest.raises(SceneError, match="no such file"):
+        load_scene("fig3", [f'initial.state="{start}"'])

@@ -118,7 +118,9 @@ def test_an_override_of_noise_replaces_added_noise_too():
     ],
 )
 def test_bad_added_noise_is_a_one_line_scene_error(sets, words):
-    with pytest.raises(SceneError, match=r"^fig3\.toml: \[initial\] " + words) as info:
+    # a value's own error names the override that set it, a rule across keys the file
+    who = r"^(fig3\.toml|--set initial\.added_noise=\S+): \[initial\] "
+    with pytest.raises(SceneError, match=who + words) as info:
         load_scene("fig3", sets)
     assert "\n" not in str(info.value)
 

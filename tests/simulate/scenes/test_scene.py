@@ -58,7 +58,8 @@ def test_every_shipped_scene_loads_and_says_what_it_is(name):
     assert scene.name == name
     assert Path(scene.source).name == f"{name}.toml"
     header = Path(scene.source).read_text().splitlines()[0]
-    assert header.startswith("# ") and any(w in header for w in ("Fig", "Theory", "variant"))
+    kinds = ("Fig", "Theory", "variant", "Network")
+    assert header.startswith("# ") and any(w in header for w in kinds)
     assert load_scene(scene.source) == scene  # by path too
 
 
@@ -257,9 +258,11 @@ def test_overrides_on_a_dict_and_new_sections():
 
 @pytest.mark.parametrize("item", ["numerics.n", "n=3", "=3", "numerics.=3", "a.b.c=1"])
 def test_malformed_overrides(item):
-    with pytest.raises(SceneError, match=r"^fig3\.toml: malformed override") as err:
+    with pytest.raises(
+        SceneError, match=r"malformed override; expected SECTION\.KEY=VALUE$"
+    ) as err:
         load_scene("fig3", [item])
-    assert repr(item) in str(err.value)
+    assert str(err.value).startswith(f"--set {item}: ")
 
 
 # ----------------------------------------------------------------------
@@ -304,7 +307,8 @@ def test_to_dict_is_fully_resolved_and_in_si():
     assert set(d["tube"]) == {"length_m", "boundary"}
     assert set(d["growth"]) == {"final_length_m", "rate_m_per_s"}
     assert set(d["run"]) == {"t_end_s", "save_every_s"}
-    assert set(d["numerics"]) == set(SECTIONS["numerics"]) - {"dt_s"}
+    # a tube's numerics: every key but dt_s and the network's cells_per_lambda
+    assert set(d["numerics"]) == set(SECTIONS["numerics"]) - {"dt_s", "cells_per_lambda"}
     for section, table in d.items():
         assert set(table) <= set(SECTIONS[section]) or section == "parameters"
     flow = load_scene("fig5_flow").to_dict()["flow"]
@@ -486,13 +490,25 @@ def test_dict_errors_name_the_source():
         scene_from_dict({"run": {"period": 1}})
 
 
-def test_override_errors_name_the_file_and_the_key():
-    with pytest.raises(SceneError, match=r"^fig3\.toml: \[numerics\] n must be >= 8, got 4$"):
+def test_override_errors_name_the_override_and_the_key():
+    with pytest.raises(
+        SceneError, match=r"^--set numerics.n=4: \[numerics\] n must be >= 8, got 4$"
+    ):
         load_scene("fig3", ["numerics.n=4"])
     with pytest.raises(SceneError, match=r'^fig3\.toml: \[numerics\] method = "spectral" needs'):
         load_scene("fig3", ['numerics.method="spectral"', "tube.boundary=closed"])
-    with pytest.raises(SceneError, match=r"^fig3\.toml: unknown key \[numerics\] N;"):
+    with pytest.raises(SceneError, match=r"^--set numerics.N=4: unknown key \[numerics\] N;"):
         load_scene("fig3", ["numerics.N=4"])
+    with pytest.raises(
+        SceneError, match=r"^--set paramters.mu=2e-3: unknown section \[paramters\];"
+    ):
+        load_scene("fig3", ["paramters.mu=2e-3"])
+    with pytest.raises(SceneError, match=r"^--set parameters.muu=1: \[parameters\] unknown"):
+        load_scene("fig3", ["parameters.muu=1"])
+    with pytest.raises(SceneError, match=r"^--set model.constants.KK=1: model.constants.KK: not"):
+        load_scene("hill", ["model.constants.KK=1"])
+    with pytest.raises(SceneError, match=r"^--unset model.constants.K: model.laws.activation: "):
+        load_scene("hill", ["~model.constants.K"])
     with pytest.raises(SceneError, match=r"^fig3\.toml: \[initial\] noise and mode"):
         load_scene("fig3", ["initial.mode=1", "initial.noise=0.02"])
 
