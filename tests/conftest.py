@@ -1,7 +1,12 @@
 """Shared test set-up: a headless matplotlib, figures closed after each test,
 a seeded generator, and numpy floating-point errors turned into exceptions so
 that a NaN is a failure.  (.ci/run points ACTIVE_TUBE_CACHE at an empty folder,
-so CI derives or reads the shipped expressions, never a developer's cache.)"""
+so CI derives or reads the shipped expressions, never a developer's cache.)
+
+Two tiers: ``pytest`` runs the fast tier, ``pytest --full`` every test.  A test
+leaves the fast tier only by a ``full`` marker that says why
+(``@pytest.mark.full(reason="...")`` or a module's ``pytestmark``); what the
+fast tier must still cover is checked by ``tests/test_tiers.py``."""
 
 from __future__ import annotations
 
@@ -13,6 +18,42 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--full",
+        action="store_true",
+        help="run the full suite (CI's); without it only the fast tier runs",
+    )
+
+
+def full_reason(item: pytest.Item) -> str | None:
+    """Why ``item`` is in the full tier only, or ``None`` for a fast-tier test."""
+    marker = item.get_closest_marker("full")
+    if marker is None:
+        return None
+    reason = marker.kwargs.get("reason", marker.args[0] if marker.args else "")
+    if not isinstance(reason, str) or not reason.strip():
+        raise pytest.UsageError(f"{item.nodeid}: @pytest.mark.full needs reason='...'")
+    return reason
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    reasons = {item.nodeid: full_reason(item) for item in items}
+    if config.getoption("--full"):
+        return
+    fast = [item for item in items if reasons[item.nodeid] is None]
+    left = [item for item in items if reasons[item.nodeid] is not None]
+    if left:
+        config.hook.pytest_deselected(items=left)
+        items[:] = fast
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    if config.getoption("--full"):
+        return "tier: full (every test)"
+    return "tier: fast (pytest --full runs every test)"
 
 
 @pytest.fixture(autouse=True, scope="session")
