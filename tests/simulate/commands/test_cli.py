@@ -1,21 +1,12 @@
-"""The ``simulate`` command through subprocesses: output, errors, failed runs."""
+"""The ``simulate`` command in process: output, errors, failed runs."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 
-
-def simulate(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "simulate.commands.main", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-    )
+from tests.commands import simulate
 
 
 def test_run_writes_npz_and_json_summary(tmp_path):

@@ -220,3 +220,46 @@ def test_travelling_mode_start_travels_and_grows_at_the_linear_rate(direction):
     # ... and its phase turns at -direction * omega (cos(kz - omega t) travels to +z)
     turn = np.polyfit(r.t, np.unwrap(np.angle(amp)), 1)[0]
     assert turn == pytest.approx(-direction * SPEC.omega_rad_per_s, rel=5e-3)
+
+
+# Bounded ends: a small mode of each end's basis (simulate.scenes.initial) grows and
+# oscillates at the dispersion relation's s(k) at that end's wavenumber: k = pi m / L
+# for sealed ends (no flux, cos) and the Methods' closed ends (held, sin); k = pi (m -
+# 1/2) / L for an imposed-flow end with no flow (free at 0, held at L).
+ENDS = [
+    ("sealed", "fig2_closed", lambda m: np.pi * m, lambda m, xi: np.cos(np.pi * m * xi)),
+    ("closed", "fig2_closed", lambda m: np.pi * m, lambda m, xi: np.sin(np.pi * m * xi)),
+    (
+        "flow",
+        "fig5_flow",
+        lambda m: np.pi * (m - 0.5),
+        lambda m, xi: np.cos(np.pi * (m - 0.5) * xi),
+    ),
+]
+
+
+@pytest.mark.parametrize("boundary,scene,k_L,shape", ENDS, ids=[e[0] for e in ENDS])
+def test_a_bounded_tubes_mode_grows_and_oscillates_as_the_dispersion_relation(
+    boundary, scene, k_L, shape
+):
+    # measured 2026-12-22: 7.8e-6 (sealed), 7.9e-6 (closed), 5.2e-6 (flow) of |s|, the
+    # second-order discretisation's error for this long wave at 48 cells per lambda_lin
+    # (the solver's rtol 1e-8 is far below); 1e-4 leaves ten times that
+    m, Lf = 1, 2.0
+    sc = load_scene(
+        scene,
+        [f'tube.boundary="{boundary}"', f"tube.length={Lf}", f"initial.mode={m}"]
+        + ["initial.amplitude=1e-6", "~initial.noise", "~initial.seed", "run.periods=1.5"]
+        + ["numerics.n=96"]
+        + ["numerics.rtol=1e-8", f"run.save_every_s={T / 80}"]
+        + (["flow.J_net=0", "flow.J_osc=0"] if boundary == "flow" else []),
+    )
+    r = run(sc)
+    L = sc.tube.length_m
+    b = shape(m, r.z / L)
+    amplitude = r.eps @ b / (b @ b)
+    sim = prony(amplitude, r.t[1] - r.t[0])
+    theory = eigenvalues(P, np.array([k_L(m) / L]))[:, 0]
+    sim, theory = sim[np.argsort(sim.imag)], theory[np.argsort(theory.imag)]
+    err = np.abs(sim - theory) / np.abs(theory)
+    assert np.all(err < 1e-4), (sim, theory)
