@@ -44,3 +44,31 @@ def test_refinement_interpolation_keeps_the_field(spectral):
     f2 = 0.1 * (2 * np.pi) ** 2 + 0.05 * (6 * np.pi) ** 2
     tol = 1e-13 if spectral else f2 / (8 * n**2)
     assert np.abs(fine - exact).max() < tol
+
+
+def test_a_mode_on_a_growing_tube_follows_the_dispersion_relation_of_its_length():
+    """A small travelling mode on a tube growing from 1 to 1.08 lambda_lin in four
+    periods: its complex Fourier amplitude a(t) is a(0) exp(int_0^t s(2 pi / L(t')) dt'),
+    the dispersion relation at the wavenumber of the length at each moment (adiabatic:
+    the length changes by 2 % a period, L'/L = 0.04 Re s).  Measured 2026-12-22:
+    2.9e-4 of the integral's real part, 2.3e-6 of its imaginary part; the tolerances
+    leave about seven and forty times that, far below a 4 % stretching correction."""
+    from stability.parameters import Parameters
+    from stability.spectrum import analyse, eigenvalues
+
+    P = Parameters()
+    T = analyse(P).period_s
+    sc = load_scene(
+        "fig4_growth",
+        ["tube.length=1.0", "growth.final_length=1.3", "growth.duration_periods=15"]
+        + ["run.periods=4", "initial.amplitude=1e-6", "numerics.n=32", "numerics.rtol=1e-8"]
+        + [f"run.save_every_s={T / 20}"],
+    )
+    r = run(sc)
+    a = np.fft.rfft(r.eps, axis=1)[:, 1]
+    measured = np.log(np.abs(a[-1] / a[0])) + 1j * np.unwrap(np.angle(a))[-1] - 1j * np.angle(a[0])
+    s = eigenvalues(P, 2 * np.pi / r.L)
+    branch = s[np.argmin([abs(np.sign(b[0].imag) - np.sign(measured.imag)) for b in s])]
+    theory = np.sum(0.5 * (branch[1:] + branch[:-1]) * np.diff(r.t))  # trapezoid: 80 steps
+    assert abs(measured.real - theory.real) < 2e-3 * abs(theory.real), (measured, theory)
+    assert abs(measured.imag - theory.imag) < 1e-4 * abs(theory.imag), (measured, theory)
