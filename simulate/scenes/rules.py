@@ -314,7 +314,7 @@ def build(
     if "network" in data:
         if "tube" in data:
             raise SceneError(f"{where}: [tube] and [network] are both given; give one")
-        network, flow = _network_and_flow(where, s, units, params, source, "flow" in data)
+        network, flow = _network_and_flow(where, s, units, params, source, labels)
         tube = None
         if "growth" in data:
             raise SceneError(f"{where}: [growth] is a tube's; a network does not grow")
@@ -375,7 +375,7 @@ def _tube_and_flow(table, units: _Units, *, has_flow: bool) -> tuple[Tube, Flow 
 
 
 def _network_and_flow(
-    where: str, s: dict, units: _Units, params: Parameters, source: str, has_flow: bool
+    where: str, s: dict, units: _Units, params: Parameters, source: str, labels: dict
 ):
     """The scene's :class:`~stability.network.Network` and its ``[flow]`` (needed by,
     and only allowed with, a ``"flow"`` end)."""
@@ -391,11 +391,12 @@ def _network_and_flow(
         reason=units.reason, bags=bag_defaults(params, units.lambda_lin_m),
     )  # fmt: skip
     flows = [network.nodes[i] for i in network.nodes_of_kind("flow")]
+    has_flow = "flow" in s
     if flows and not has_flow:
         raise SceneError(f'{where}: [network] node {flows[0]}: end = "flow" needs a [flow] section')
     if not has_flow:
         return network, None
-    f = _Table(where, "flow", s["flow"])
+    f = _Table(where, "flow", s["flow"], labels)  # an override's error names the override
     if not flows:
         raise f.error('needs a node with end = "flow" in [network]')
     return network, _flow(f, units)
@@ -407,12 +408,15 @@ def _flow(f: _Table, units: _Units) -> Flow:
         if units.omega is None:
             raise f.error(
                 f'omega = "linear" needs an oscillatory linear mode ({units.reason}); '
-                "give omega in rad/s"
+                "give omega in rad/s",
+                key="omega",
             )
         omega_rad = units.omega
     else:
         if isinstance(omega, str):
-            raise f.error(f'omega must be "linear" or a number in rad/s, got {_fmt(omega)}')
+            raise f.error(
+                f'omega must be "linear" or a number in rad/s, got {_fmt(omega)}', key="omega"
+            )
         omega_rad = f.number("omega", low=0, strict=False)
     return Flow(
         J_net=f.number("J_net", 0.0), J_osc=f.number("J_osc", 0.0), omega_rad_per_s=omega_rad

@@ -164,3 +164,12 @@ def test_a_network_file_that_networkx_would_repair_is_refused(tmp_path):
     (tmp_path / "unknown.graphml").write_text(graphml)
     with pytest.raises(SceneError, match="names node z, which the file does not declare"):
         scene(tmp_path, '[network]\nfile = "unknown.graphml"\n')
+
+
+def test_an_override_of_a_networks_flow_is_named_in_its_error(tmp_path):
+    path = tmp_path / "net.toml"
+    path.write_text(ONE + '[network.nodes.a]\nend = "flow"\n[flow]\nJ_net = 0.0\n')
+    with pytest.raises(SceneError, match=r'^--set flow.omega="fast": \[flow\] omega must be'):
+        load_scene(path, ['flow.omega="fast"'])
+    with pytest.raises(SceneError, match=r"^--set flow.J_osc=-1x: \[flow\] J_osc must be"):
+        load_scene(path, ["flow.J_osc=-1x"])
