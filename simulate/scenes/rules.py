@@ -314,7 +314,7 @@ def build(
     if "network" in data:
         if "tube" in data:
             raise SceneError(f"{where}: [tube] and [network] are both given; give one")
-        network, flow = _network_and_flow(where, s, units, params, source, labels)
+        network, flow = _network_and_flow(where, s, units, params, source, "flow" in data, labels)
         tube = None
         if "growth" in data:
             raise SceneError(f"{where}: [growth] is a tube's; a network does not grow")
@@ -375,7 +375,13 @@ def _tube_and_flow(table, units: _Units, *, has_flow: bool) -> tuple[Tube, Flow 
 
 
 def _network_and_flow(
-    where: str, s: dict, units: _Units, params: Parameters, source: str, labels: dict
+    where: str,
+    s: dict,
+    units: _Units,
+    params: Parameters,
+    source: str,
+    has_flow: bool,
+    labels: dict,
 ):
     """The scene's :class:`~stability.network.Network` and its ``[flow]`` (needed by,
     and only allowed with, a ``"flow"`` end)."""
@@ -391,7 +397,6 @@ def _network_and_flow(
         reason=units.reason, bags=bag_defaults(params, units.lambda_lin_m),
     )  # fmt: skip
     flows = [network.nodes[i] for i in network.nodes_of_kind("flow")]
-    has_flow = "flow" in s
     if flows and not has_flow:
         raise SceneError(f'{where}: [network] node {flows[0]}: end = "flow" needs a [flow] section')
     if not has_flow:
