@@ -6,6 +6,7 @@ import collections
 import math
 
 import networkx as nx
+import numpy as np
 import pytest
 
 from simulate.networks import (
@@ -74,4 +75,5 @@ def test_a_network_file_round_trips(tmp_path, suffix):
     assert a.n_edges == b.n_edges and a.n_nodes == b.n_nodes
     assert sorted(a.lengths_m) == pytest.approx(sorted(b.lengths_m))
     assert sorted(a.radii_m) == pytest.approx(sorted(b.radii_m))
-    assert sorted(map(tuple, a.xy)) == pytest.approx(sorted(map(tuple, b.xy)))
+    # positions as sorted rows (pytest.approx takes no nested sequences from pytest 9.2)
+    np.testing.assert_allclose(np.array(sorted(map(tuple, a.xy))), sorted(map(tuple, b.xy)))
