@@ -6,7 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.timeouts import HUNG_S
+
+pytestmark = pytest.mark.full(reason="builds the Sphinx reference (20 s)")
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "api"
 

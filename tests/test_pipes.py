@@ -18,6 +18,8 @@ import pytest
 from stability.pipes import CLOSED_PIPE_STATUS
 from tests.timeouts import HUNG_S
 
+pytestmark = pytest.mark.full(reason="true shell pipes: a process per command")
+
 BIN = Path(sys.executable).parent
 QUICK = ["--quiet", "--set", "run.periods=1"]
 

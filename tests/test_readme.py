@@ -23,7 +23,12 @@ from tests.timeouts import HUNG_S
 README = Path(__file__).resolve().parents[1] / "README.md"
 BLOCK = re.compile(r"^```(sh|python|text)\n(.*?)^```$", re.DOTALL | re.MULTILINE)
 
-pytestmark = pytest.mark.xdist_group("readme")
+pytestmark = [
+    pytest.mark.full(
+        reason="runs every README block as printed, ensembles and scripts with workers (minutes)"
+    ),
+    pytest.mark.xdist_group("readme"),
+]
 
 
 def blocks() -> list[tuple[str, str]]:

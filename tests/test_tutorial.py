@@ -22,7 +22,10 @@ import stability
 from tests.timeouts import HUNG_S
 
 # one worker runs this module: its module fixture (the whole script) then runs once
-pytestmark = pytest.mark.xdist_group("tutorial")
+pytestmark = [
+    pytest.mark.full(reason="runs the tutorial as a script and a notebook, with workers (minutes)"),
+    pytest.mark.xdist_group("tutorial"),
+]
 
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.py"
 PICTURES = ("dispersion.png", "run.png", "ensemble.png", "branch.png")

@@ -10,7 +10,10 @@ import pytest
 from .scripts import load, run_quick
 
 # one worker runs this module: its module fixture (the whole script) then runs once
-pytestmark = pytest.mark.xdist_group("cost_scaling")
+pytestmark = [
+    pytest.mark.full(reason="runs a figure script (minutes of simulation)"),
+    pytest.mark.xdist_group("cost_scaling"),
+]
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,8 @@ sys.path.insert(0, str(FIGURES))
 
 import growth_runs  # noqa: E402
 
+pytestmark = pytest.mark.full(reason="runs a figure script (minutes of simulation)")
+
 
 def _quick(tmp_path: Path, *extra: str) -> dict:
     runs = ["--runs", str(tmp_path / "runs")]

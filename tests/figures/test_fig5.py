@@ -12,6 +12,8 @@ from tests.timeouts import HUNG_S
 
 from .scripts import load, run_quick
 
+pytestmark = pytest.mark.full(reason="runs a figure script (minutes of simulation)")
+
 
 def _load():
     return load("fig5_imposed_flow")

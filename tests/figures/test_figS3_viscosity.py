@@ -9,6 +9,8 @@ import pytest
 
 from .scripts import FIGURES, run_quick
 
+pytestmark = pytest.mark.full(reason="runs a figure script (minutes of simulation)")
+
 
 def test_figS3_quick(tmp_path):
     runs = ["--workers", "2", "--runs", str(tmp_path / "runs")]

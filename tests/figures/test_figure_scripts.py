@@ -16,6 +16,8 @@ from tests.timeouts import HUNG_S
 from .scripts import FIGURES, run_quick
 from .scripts import load as _load
 
+pytestmark = pytest.mark.full(reason="runs a figure script (minutes of simulation)")
+
 
 def _quick(name: str, tmp_path: Path, *extra: str) -> dict:
     runs = ["--runs", str(tmp_path / "runs")]

@@ -19,6 +19,8 @@ from tests.timeouts import HUNG_S
 
 from .scripts import FIGURES, load, run_quick
 
+pytestmark = pytest.mark.full(reason="runs a figure script (minutes of simulation)")
+
 npd = load("nonlinear_phase_diagram")
 
 

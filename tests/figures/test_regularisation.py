@@ -14,7 +14,10 @@ import pytest
 from tests.timeouts import HUNG_S
 
 # one worker runs this module: its module fixture (the whole script) then runs once
-pytestmark = pytest.mark.xdist_group("regularisation")
+pytestmark = [
+    pytest.mark.full(reason="runs a figure script (minutes of simulation)"),
+    pytest.mark.xdist_group("regularisation"),
+]
 
 SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "regularisation.py"
 

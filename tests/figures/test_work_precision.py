@@ -15,7 +15,10 @@ import pytest
 from tests.timeouts import HUNG_S
 
 # one worker runs this module: its module fixture (the whole script) then runs once
-pytestmark = pytest.mark.xdist_group("work_precision")
+pytestmark = [
+    pytest.mark.full(reason="runs a figure script (minutes of simulation)"),
+    pytest.mark.xdist_group("work_precision"),
+]
 
 SCRIPT = Path(__file__).resolve().parents[2] / "figures" / "work_precision.py"
 

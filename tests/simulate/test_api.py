@@ -253,6 +253,7 @@ def test_load_result_refuses_what_is_not_a_run(tmp_path):
 # ----------------------------------------------------------------------
 # many runs
 # ----------------------------------------------------------------------
+@pytest.mark.full(reason="an ensemble through the pool's workers")
 def test_ensemble_gives_its_index_results_summaries_and_picture(ensemble_runs, tmp_path):
     runs = ensemble_runs
     assert runs.kind == "ensemble" and len(runs) == 3 and runs.vary == {}
@@ -289,6 +290,7 @@ def test_ensemble_gives_its_index_results_summaries_and_picture(ensemble_runs, t
     assert again.index == runs.index
 
 
+@pytest.mark.full(reason="an ensemble through the pool's workers")
 def test_an_ensemble_called_again_resumes_without_running(ensemble_runs, monkeypatch):
     import simulate.runs.jobs as jobs
 
@@ -300,6 +302,7 @@ def test_an_ensemble_called_again_resumes_without_running(ensemble_runs, monkeyp
     assert again.index["runs"] == ensemble_runs.index["runs"]
 
 
+@pytest.mark.full(reason="a sweep through the pool's workers")
 def test_sweep_records_each_point(tmp_path):
     runs = simulate.sweep(
         "fig3", {"tube.length": [1.0, 2.0]}, tmp_path / "sweep", overrides=FIG3, workers=0
@@ -346,6 +349,7 @@ def test_load_runs_refuses_a_directory_without_an_index(tmp_path):
 # ----------------------------------------------------------------------
 # travelling waves
 # ----------------------------------------------------------------------
+@pytest.mark.full(reason="a travelling-wave continuation")
 def test_travelling_wave_gives_the_report_of_the_command(tmp_path):
     argv = ["travelling-wave", "fig3", "--lengths", "1:2", "--quick", "--json", "--quiet"]
     proc = cli(*argv, cwd=tmp_path)

@@ -35,6 +35,7 @@ def test_sweep_is_reproducible():
     assert sweep(n=300) == sweep(n=300)
 
 
+@pytest.mark.full(reason="a sweep of random parameter sets")
 def test_printed_onset_criterion_wrong_answer_fraction(result, record_property):
     r = result.as_dict()
     print(json.dumps(r, indent=2))

@@ -13,6 +13,11 @@ import pytest
 from stability.cli import main
 from tests.timeouts import HUNG_S
 
+pytestmark = pytest.mark.full(
+    reason="the stability command through subprocesses with a fresh derivation cache"
+    " (the fast tier runs it in process: tests/stability/test_api.py)"
+)
+
 REQUIRED_KEYS = {
     "lambda_lin_m",
     "lambda_max_m",

@@ -23,6 +23,7 @@ from stability.laws import LawError, Laws, parse_law
 from stability.linear import linearise
 from stability.model import EFFECTS, SYMBOLS, Model
 from stability.parameters import Parameters
+from tests.tiers import fast_first
 
 S = SYMBOLS
 HILL = {"activation": "c**n / (K**n + c**n) * (1 + K**n)"}
@@ -62,7 +63,11 @@ CLOSED_FORMS = [
 ]
 
 
-@pytest.mark.parametrize("coupling,laws,subs", CLOSED_FORMS, ids=lambda v: str(v))
+@pytest.mark.parametrize(
+    "coupling,laws,subs",
+    fast_first(CLOSED_FORMS, 2, "a derivation per variant"),
+    ids=lambda v: str(v),
+)
 def test_a_variant_linearises_to_the_closed_form(coupling, laws, subs):
     mine = linearise(variant(laws, coupling=coupling))
     paper = linearise(Model(coupling=coupling))
@@ -178,6 +183,7 @@ def _stability(*args):
     )
 
 
+@pytest.mark.full(reason="derives a variant's theory afresh")
 def test_report_on_a_variant_scene_says_what_differs(tmp_path):
     scene = tmp_path / "v.toml"
     scene.write_text('[model]\n[model.laws]\nactivation = "1.2*c"\n[parameters]\nE = 12.0\n')

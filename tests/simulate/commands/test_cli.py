@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from tests.commands import simulate
 
@@ -47,6 +48,7 @@ def test_a_variant_run_records_its_laws_and_a_bad_law_is_exit_2(tmp_path):
     )
 
 
+@pytest.mark.full(reason="a blow-up run of its own shape")
 def test_failed_run_says_why_writes_partial_result_and_exits_1(tmp_path):
     # Fixed steps far beyond the explicit stability limit: the state blows up.
     out = tmp_path / "blow.npz"

@@ -108,6 +108,7 @@ def _sets(overrides):
     return [arg for o in overrides for arg in ("--set", o)]
 
 
+@pytest.mark.full(reason="signals to a subprocess")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_command_writes_what_it_had_on_a_signal(tmp_path, sig):
     out = tmp_path / "int.npz"

@@ -85,6 +85,7 @@ def test_the_bounds_hold_the_generalised_eigenvalues(seed, n, deformation, lengt
     assert lam.max() <= ratios.max() * (1 + slack)
 
 
+@pytest.mark.full(reason="a ladder of grids and tolerances")
 @settings(max_examples=25, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
@@ -223,6 +224,7 @@ def test_a_non_physical_member_gets_nan_not_a_wrong_answer(bad):
     assert np.isnan(s[1]).all() and np.isfinite(s[0]).all()
 
 
+@pytest.mark.full(reason="a batch of its own shape")
 def test_a_failed_member_does_not_change_another_in_its_batch():
     """Under vmap the members share every loop: a member whose state is far outside
     a tube (NaN tendencies) leaves its neighbour's tendencies bitwise as alone."""

@@ -100,6 +100,7 @@ sys.exit(code)
 """
 
 
+@pytest.mark.full(reason="two fresh processes")
 def test_a_second_simulate_run_loads_its_program_without_diffrax(tmp_path):
     """The whole path: the first process exports the chunk program, the second
     loads it, never imports diffrax or equinox, and writes the same run."""

@@ -29,6 +29,8 @@ from simulate.scenes.reading import STEPPERS, load_scene, scene_from_dict
 
 from .linear import mode_one_propagator, mode_one_residual
 
+pytestmark = pytest.mark.full(reason="the implicit steppers' programs")
+
 CALLS: list[int] = []
 
 

@@ -60,6 +60,7 @@ def test_dense_output_has_its_order(method, order):
     assert slope - 1 > order - 0.5, (method, slope, errs)
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_steps_are_not_clipped_to_the_save_times():
     # 200 saves over a smooth solution: the step count is set by the tolerance only
     # (within a chunk; chunk boundaries clip a step each: the next test).
@@ -74,6 +75,7 @@ def test_steps_are_not_clipped_to_the_save_times():
     assert err < 1e-7  # the interpolated saves are as good as the tolerance
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_chunks_take_the_steps_of_one_solve():
     # the run cut into chunks of 8 saves goes on where each chunk stopped
     y0 = exact(0.0).reshape(1, 2, 1)
@@ -93,6 +95,7 @@ def test_fixed_steps_are_exact_multiples_of_dt():
     assert np.abs(res.y[0, :, :, 0] - exact(ts).T).max() < 1e-6
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_fixed_steps_go_on_across_chunks():
     # A fixed-step run cut into chunks takes the steps of one solve: each chunk ends
     # on the step grid after its last save, the next starts there.  (A run of more
@@ -140,6 +143,7 @@ def test_fig3_run_is_within_its_tolerance_at_every_save():
     assert err < 30 * rtol, err
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_a_tube_integrated_alone_stops_at_the_runs_radius_floor():
     # Solver.integrate has the run's floor by default (and so a run's program); a
     # member starting below it stops at once, the other goes on.
@@ -152,6 +156,7 @@ def test_a_tube_integrated_alone_stops_at_the_runs_radius_floor():
     assert on.message != ["radius"]
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 @pytest.mark.parametrize("method", ["fd", "spectral"])
 def test_batched_and_single_runs_agree(method):
     solver, y0, ts, L = fig3_batch(method, [0, 1, 2], periods=1.0)
@@ -168,6 +173,7 @@ def test_batched_and_single_runs_agree(method):
     assert batch.status == ["ok"] * 3
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_a_failing_member_stops_and_the_others_finish():
     y0 = np.concatenate([exact(0.0).reshape(1, 2, 1)] * 2)
     y0[1, 0] = 3.0  # y0 = 1/(1/3 - t): a pole at t = 1/3
@@ -185,6 +191,7 @@ def decay_rhs(t, y, k):
     return jnp.stack([-k * y[0], -jnp.cos(t) * y[1]])
 
 
+@pytest.mark.full(reason="batches and chunks of their own shapes")
 def test_members_with_their_own_args_and_save_times_are_the_runs_alone():
     # five members: a batch of six (batch_size), the sixth a copy of the first
     k = np.array([0.5, 1.0, 2.0, 0.7, 1.3])

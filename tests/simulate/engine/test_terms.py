@@ -22,6 +22,7 @@ from simulate.runs.solver import solver_for
 from stability.laws import Laws
 from stability.model import EFFECTS, Model
 from stability.parameters import Parameters
+from tests.tiers import fast_first
 
 PARAMS = Parameters()
 L = 7e-3
@@ -74,7 +75,11 @@ EFFECT_SETS += [frozenset({"advection"}), frozenset({"diffusion", "taylor_disper
 
 
 @pytest.mark.parametrize("coupling", ["local", "integrated"])
-@pytest.mark.parametrize("effects", EFFECT_SETS, ids=lambda e: "+".join(sorted(e)) or "none")
+@pytest.mark.parametrize(
+    "effects",
+    fast_first(EFFECT_SETS, 1, "a program per effect set"),
+    ids=lambda e: "+".join(sorted(e)) or "none",
+)
 def test_spectral_rhs_satisfies_sympy_model(coupling, effects):
     grid = SpectralGrid(64, rtol=1e-14)
     rhs = solver_for(grid, PARAMS, effects, coupling)
@@ -96,7 +101,11 @@ VARIANT_LAWS = [
 ]
 
 
-@pytest.mark.parametrize("coupling,laws,constants", VARIANT_LAWS, ids=lambda v: str(v)[:30])
+@pytest.mark.parametrize(
+    "coupling,laws,constants",
+    fast_first(VARIANT_LAWS, 1, "a program per variant"),
+    ids=lambda v: str(v)[:30],
+)
 def test_spectral_rhs_of_a_variant_satisfies_its_sympy_model(coupling, laws, constants):
     # The generated terms of a variant against the same variant's residuals,
     # derived by sympy from its laws by another route (the paper's variables).
@@ -114,6 +123,7 @@ def test_spectral_rhs_of_a_variant_satisfies_its_sympy_model(coupling, laws, con
     assert np.abs(paper - dy).max() > 1e-3 * np.abs(dy).max()
 
 
+@pytest.mark.full(reason="a ladder of grids, one program each")
 def test_finite_volume_rhs_converges_at_second_order():
     model = Model()
     errors = []

@@ -21,6 +21,7 @@ from stability.laws import Laws
 from stability.model import Model
 from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
+from tests.tiers import fast_first
 
 from .linear import mode_one_propagator, mode_one_residual
 
@@ -81,7 +82,11 @@ VARIANTS = [
 
 
 @pytest.mark.parametrize("kind,tol", [("spectral", 5e-3), ("fd", 2e-2)])
-@pytest.mark.parametrize("laws,constants", VARIANTS, ids=["hill", "1.2c", "release+elastic"])
+@pytest.mark.parametrize(
+    "laws,constants",
+    fast_first(VARIANTS, 1, "a derivation and programs per variant"),
+    ids=["hill", "1.2c", "release+elastic"],
+)
 def test_a_variants_mode_grows_and_oscillates_at_its_derived_rate(kind, tol, laws, constants):
     model = Model(laws=Laws.from_tables(laws, constants))
     spec = analyse(P, model)
@@ -97,6 +102,7 @@ def test_a_variants_mode_grows_and_oscillates_at_its_derived_rate(kind, tol, law
         assert np.abs(paper - theory).max() > 10 * tol * np.abs(theory).max()
 
 
+@pytest.mark.full(reason="convergence orders of every stepper: many grids and steps")
 def test_stepper_orders():
     # Fixed steps on a single growing mode: fitted slopes of error against dt.
     L = LAM
@@ -118,6 +124,7 @@ def test_stepper_orders():
         assert abs(slope - method.q) < 0.6, (name, slope, errs)
 
 
+@pytest.mark.full(reason="a ladder of grids, one program each")
 def test_spectral_converges_exponentially_and_fd_at_second_order():
     # A nonlinear (eps ~ 5 %) smooth state, 0.3 periods: error against n = 128.
     L = LAM
@@ -141,6 +148,7 @@ def test_spectral_converges_exponentially_and_fd_at_second_order():
     assert np.all((slopes > 1.8) & (slopes < 2.3)), (fd, slopes)
 
 
+@pytest.mark.full(reason="ten periods on the default grids, autodiff Jacobian")
 @pytest.mark.parametrize("method", ["spectral", "fd"])
 @pytest.mark.parametrize("amplitude", [1e-6, 1e-9])
 def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, amplitude):
@@ -194,6 +202,7 @@ CLOSED_FINDING = (
 )
 
 
+@pytest.mark.full(reason="three 60-period nonlinear runs")
 @pytest.mark.parametrize(
     "boundary",
     ["sealed", pytest.param("closed", marks=pytest.mark.xfail(strict=True, reason=CLOSED_FINDING))],
@@ -209,6 +218,7 @@ def test_bounded_tube_wave_size_near_lambda_lin(boundary):
     assert abs(np.median(sizes) - 1) < 0.25, sizes
 
 
+@pytest.mark.full(reason="the travelling start's own programs")
 @pytest.mark.parametrize("direction", [1, -1])
 def test_travelling_mode_start_travels_and_grows_at_the_linear_rate(direction):
     sc = load_scene("mode", [f"initial.direction={direction}", "run.periods=2"])

@@ -16,6 +16,7 @@ from stability.network import network_from_graph
 from stability.parameters import Parameters
 from stability.tracer import lambdify_tracer_residual
 from tests.simulate.engine.test_terms import PARAMS, L, smooth_state, spectral_jets
+from tests.tiers import fast_first
 
 D_THETA = 1e-9
 
@@ -29,7 +30,11 @@ EFFECT_SETS = [frozenset(EFFECTS), frozenset(EFFECTS) - {"advection"},
                frozenset(EFFECTS) - {"taylor_dispersion"}, frozenset({"advection"})]  # fmt: skip
 
 
-@pytest.mark.parametrize("effects", EFFECT_SETS, ids=lambda e: "+".join(sorted(e)))
+@pytest.mark.parametrize(
+    "effects",
+    fast_first(EFFECT_SETS, 1, "a program per effect set"),
+    ids=lambda e: "+".join(sorted(e)),
+)
 def test_the_spectral_tracer_tendency_satisfies_its_sympy_equation(effects):
     grid = SpectralGrid(64, rtol=1e-14)
     solver = solver_for(grid, PARAMS, effects, L0=L, tracer=True, tracer_D=D_THETA)

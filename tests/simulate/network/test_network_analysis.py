@@ -91,6 +91,7 @@ def test_distances_are_along_the_edges():
     assert D[mid_ac, node["b"]] == pytest.approx(min(2.0 + 0.5, 2.0 + 2.0))
 
 
+@pytest.mark.full(reason="a ring and a tube run of their own shapes")
 def test_a_simulated_ring_reads_as_the_tube_reads_it(tmp_path):
     path = tmp_path / "ring.toml"
     path.write_text('[network]\ngenerator = "ring"\nlength = 2.0\n[run]\nperiods = 40\n')

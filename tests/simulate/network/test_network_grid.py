@@ -169,6 +169,7 @@ def test_the_network_conserves_volume_and_chemical_to_round_off(name, rng):
     assert pad.any() and np.all(dy[:, pad] == 0.0)
 
 
+@pytest.mark.full(reason="a nonlinear run of its own shape")
 def test_a_nonlinear_run_on_cycles_keeps_its_volume_to_round_off(rng):
     G, cells = networks()["cycles"]
     net, grid, layout, solver = network_solver(G, cells)
@@ -211,6 +212,7 @@ def smooth_tree_state(net, layout):
     return layout.join(np.stack([A_c, A_c]), np.stack([A_n, A_n]), fill=1.0)
 
 
+@pytest.mark.full(reason="bags of their own shapes, a stiffness ladder")
 def test_a_bag_keeps_the_volume_and_a_stiff_bag_is_a_sealed_end():
     """A bag's volume joins the network's; a stiff one takes no flux, so it is a
     sealed end but for its node's half cell, which a sealed end lets move: the

@@ -56,6 +56,7 @@ def test_a_run_continues_from_its_file(star, tmp_path):
     np.testing.assert_allclose(second.record.node_eps[0], first.record.node_eps[-1], atol=1e-15)
 
 
+@pytest.mark.full(reason="batched network runs")
 def test_networks_of_one_padded_shape_share_a_program_and_batch(tmp_path):
     path = tmp_path / "random.toml"
     path.write_text(RANDOM)
@@ -72,6 +73,7 @@ def test_networks_of_one_padded_shape_share_a_program_and_batch(tmp_path):
         assert err < 1e-3
 
 
+@pytest.mark.full(reason="a sweep through the pool's workers")
 def test_a_sweep_over_network_seeds_resumes(tmp_path):
     path = tmp_path / "random.toml"
     path.write_text(RANDOM)

@@ -31,6 +31,7 @@ P = Parameters()
 LAM = 7.1099e-3
 
 
+@pytest.mark.full(reason="an autodiff Jacobian of the network engine (10 s)")
 def test_the_engines_jacobian_is_the_linearised_scheme():
     G = nx.MultiGraph()
     for u, v, L, a in [("a", "b", 0.8, 100e-6), ("b", "c", 1.1, 70e-6), ("c", "a", 0.65, 130e-6),

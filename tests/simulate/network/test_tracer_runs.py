@@ -10,6 +10,8 @@ import simulate
 from simulate.runs.network_analysis import point_volumes, tracer_spreading
 from simulate.scenes.reading import SceneError, load_scene
 
+pytestmark = pytest.mark.full(reason="tracer runs on networks of their own shapes")
+
 PATH = """
 [network]
 edges = [{ from = "a", to = "b", length = 4.0 }]

@@ -45,6 +45,7 @@ def test_the_run_spectrum_has_a_unit_and_the_range_of_its_data():
     )
 
 
+@pytest.mark.full(reason="an ensemble and a sweep")
 def test_batch_titles_name_the_scene_once_and_sweeps_their_unit(directories, tmp_path):
     ensemble, sweep = directories
     title = ensemble.plot()._suptitle.get_text()

@@ -94,6 +94,7 @@ def test_a_closed_tube_has_no_class_and_a_failed_run_says_so(tmp_path):
     assert "no class (not periodic)" in title and "run failed" in title
 
 
+@pytest.mark.full(reason="a run and a subprocess")
 def test_the_window_class_and_wave_size_are_the_summarys(tmp_path):
     """One small real run: the picture reads what ``simulate run`` summarised."""
     out = tmp_path / "mode.npz"
@@ -222,6 +223,7 @@ def test_bad_input_is_one_line_naming_the_file_exit_2(tmp_path, capsys):
         assert argv[-1].split("/")[-1] in err
 
 
+@pytest.mark.full(reason="a subprocess")
 def test_bad_input_through_a_subprocess(tmp_path):
     text = tmp_path / "notes.txt"
     text.write_text("not a run\n")

@@ -25,6 +25,8 @@ from simulate.engine.jaxconfig import jnp
 from simulate.runs.runner import run, run_many, save_times, shared_key
 from simulate.scenes.reading import load_scene
 
+pytestmark = pytest.mark.full(reason="batched runs of many shapes and batch sizes")
+
 QUICK = ["run.periods=4", "numerics.n=48", "initial.noise_modes=8", "numerics.rtol=1e-6"]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from simulate.runs.runner import run
 from simulate.scenes.reading import load_scene
@@ -21,6 +22,9 @@ def test_sealed_ends_have_no_flux_and_conserve_volume():
     assert abs(r.summary()["volume_drift"]) < 1e-12
 
 
+@pytest.mark.full(
+    reason="the imposed-flow tube's nonlinear run (the fast tier has its mode: test_theory.py)"
+)
 def test_flow_end_imposes_the_flux_and_holds_the_far_end():
     sc = load_scene("fig5_flow", ["run.periods=3", "flow.J_net=5e-14"])
     r = run(sc)

@@ -20,6 +20,11 @@ from simulate.runs.sweep import parse_vary, run_sweep
 from simulate.scenes.reading import load_scene
 from tests.timeouts import HUNG_S
 
+THROUGH_POOLS = pytest.mark.full(
+    reason="ensembles through pool workers and subprocesses"
+    " (the fast tier keeps the interrupted ensemble)"
+)
+
 SHORT = ["run.periods=2"]
 # Fixed steps far beyond the explicit stability limit: fig3 blows up at once.
 BLOW = ["numerics.dt_s=100.0", "run.save_every_s=500.0", "run.periods=30"]
@@ -51,6 +56,7 @@ def plain(data):
     return json.loads(json.dumps(data))
 
 
+@THROUGH_POOLS
 def test_ensemble_stores_every_run_with_its_seed_scene_and_summary(tmp_path):
     out = tmp_path / "ens"
     entries = run_ensemble("mode", range(4), out, overrides=SHORT, workers=2, progress=False)
@@ -72,6 +78,7 @@ def test_ensemble_stores_every_run_with_its_seed_scene_and_summary(tmp_path):
     assert names == [".lock", "index.json"] + [e["file"] for e in entries]  # .lock: the writer's
 
 
+@THROUGH_POOLS
 def test_the_same_seed_gives_the_same_result(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     run_ensemble("fig3", [3, 4], a, overrides=SHORT, workers=2, progress=False)
@@ -82,6 +89,7 @@ def test_the_same_seed_gives_the_same_result(tmp_path):
     assert not np.allclose(eps3, np.load(a / "seed-00004.npz")["eps"])
 
 
+@THROUGH_POOLS
 def test_resume_runs_only_what_is_missing(tmp_path):
     out = tmp_path / "ens"
     run_ensemble("mode", range(4), out, overrides=SHORT, workers=2, progress=False)
@@ -146,6 +154,7 @@ def test_an_interrupted_ensemble_loses_nothing(tmp_path):
     assert len(after) == 6 and all(after[n] == before[n] for n in before)
 
 
+@THROUGH_POOLS
 def test_a_failed_run_is_recorded_and_the_others_complete(tmp_path):
     out = tmp_path / "sweep"
     entries = run_sweep(
@@ -175,6 +184,7 @@ def test_a_failed_run_is_recorded_and_the_others_complete(tmp_path):
     assert after[bad["file"]] != before[bad["file"]]  # failed: tried again
 
 
+@THROUGH_POOLS
 def test_an_unexpected_exception_fails_that_run_only(tmp_path, monkeypatch):
     # The batch of three raises as a whole; its runs are then made one by one.
     def flaky(scene, **kwargs):
@@ -196,6 +206,7 @@ def test_an_unexpected_exception_fails_that_run_only(tmp_path, monkeypatch):
     assert not (tmp_path / "seed-00001.npz").exists()
 
 
+@THROUGH_POOLS
 def test_sweep_over_tube_length_with_seeds(tmp_path):
     entries = run_sweep(
         "mode",
@@ -257,6 +268,7 @@ def test_bad_vary_is_one_line(item):
     assert "\n" not in str(exc.value)
 
 
+@THROUGH_POOLS
 def test_cli_ensemble_resumes_and_exit_codes(tmp_path):
     out = tmp_path / "ens"
     args = ("ensemble", "mode", "--seeds", "3", "-o", str(out), "--set", "run.periods=2")
@@ -281,6 +293,7 @@ def test_cli_ensemble_resumes_and_exit_codes(tmp_path):
     assert r.returncode == 2 and "not a directory" in r.stderr
 
 
+@THROUGH_POOLS
 def test_cli_failing_runs_exit_1_and_are_recorded(tmp_path):
     args = ["--set=" + s for s in BLOW]
     r = simulate("ensemble", "fig3", "--seeds", "2", "-o", "out", *args, "--quiet", cwd=tmp_path)
@@ -291,6 +304,7 @@ def test_cli_failing_runs_exit_1_and_are_recorded(tmp_path):
     assert all((tmp_path / "out" / e["file"]).is_file() for e in runs)
 
 
+@THROUGH_POOLS
 def test_cli_sweep(tmp_path):
     r = simulate(
         "sweep",
@@ -313,6 +327,7 @@ def test_cli_sweep(tmp_path):
     assert r.returncode == 2 and "different scene" in r.stderr
 
 
+@THROUGH_POOLS
 def test_ensemble_on_a_local_dask_cluster(tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
@@ -350,6 +365,7 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, monkeypatch):
         run_ensemble("mode", [0], tmp_path, scheduler="tcp://127.0.0.1:8786", progress=False)
 
 
+@THROUGH_POOLS
 def test_sweep_over_a_model_variants_constant(tmp_path):
     # The Hill exponent n of the hill scene: each point is its own model (and
     # program); the recorded scenes carry the value swept.

@@ -39,7 +39,10 @@ from stability.parameters import Parameters
 from stability.spectrum import analyse, eigenvalues
 from tests.timeouts import HUNG_S
 
-pytestmark = pytest.mark.hard
+pytestmark = [
+    pytest.mark.full(reason="numerically hard cases: fine grids, long runs (pytest -m hard)"),
+    pytest.mark.hard,
+]
 
 FD = 'numerics.method="fd"'
 

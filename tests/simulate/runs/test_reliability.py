@@ -31,6 +31,11 @@ from simulate.runs.store import EnsembleError, Storage, check_file
 from simulate.scenes.reading import load_scene
 from tests.timeouts import HUNG_S
 
+FAULTS = pytest.mark.full(
+    reason="fault cases through pool workers and subprocesses"
+    " (the fast tier keeps one SIGKILL case)"
+)
+
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux /proc")
 
 HERE = Path(__file__).resolve().parent
@@ -134,6 +139,7 @@ def all_verify(out: Path) -> list[str]:
 # ----------------------------------------------------------------------
 # Item 1: simulate run -o
 # ----------------------------------------------------------------------
+@FAULTS
 def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path):
     (tmp_path / "notes.txt").write_text("my notes\n")
     # 1000 periods would take minutes: the refusal must come first
@@ -145,6 +151,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path):
     assert list(tmp_path.glob("**/*.npz")) == []
 
 
+@FAULTS
 def test_output_folders_are_made_and_the_name_is_the_one_written(tmp_path):
     r = simulate("run", "mode", "--quiet", "--json", "--set", "run.periods=1", "-o", "a/b/c",
                  cwd=tmp_path)  # fmt: skip
@@ -177,6 +184,7 @@ def test_a_write_failing_at_the_end_saves_the_result_elsewhere(tmp_path, monkeyp
 # ----------------------------------------------------------------------
 # Item 2: a damaged finished file is noticed on resume
 # ----------------------------------------------------------------------
+@FAULTS
 def test_a_truncated_or_missing_file_is_rerun_and_reported(tmp_path):
     args = ("ensemble", "mode", "--seeds", "4", "-o", "out", "--set", "run.periods=2", "--quiet")
     assert simulate(*args, "--workers", "2", cwd=tmp_path).returncode == 0
@@ -281,6 +289,7 @@ def test_a_bad_storage_is_one_line(spec):
     assert "\n" not in str(exc.value)
 
 
+@FAULTS
 def test_the_command_refuses_a_bad_storage_before_anything(tmp_path):
     r = simulate("ensemble", "mode", "--seeds", "1", "-o", "o", "--store", "last:0", cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--store 'last:0'" in r.stderr
@@ -290,6 +299,7 @@ def test_the_command_refuses_a_bad_storage_before_anything(tmp_path):
 # ----------------------------------------------------------------------
 # Item 5 and the workers: one writer, no orphans, a dead worker's runs retried
 # ----------------------------------------------------------------------
+@FAULTS
 def test_a_killed_command_leaves_no_worker_behind(tmp_path):
     args = ["ensemble", "fig3", "--seeds", "2", "-o", "out", "--set", "run.periods=400"]
     p = start([*args, "--workers", "1", "--quiet"], tmp_path)
@@ -306,6 +316,7 @@ def test_a_killed_command_leaves_no_worker_behind(tmp_path):
     assert {q.name: q.stat().st_mtime_ns for q in (tmp_path / "out").iterdir()} == before
 
 
+@FAULTS
 def test_a_second_writer_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(store, "LOCK_WAIT_S", 0.2)
     tmp_path.mkdir(exist_ok=True)
@@ -334,6 +345,7 @@ def test_a_pool_worker_killed_mid_batch_has_its_run_retried(tmp_path, monkeypatc
     assert [e["status"] for e in entries] == ["ok"] * 5 and all_verify(out) == []
 
 
+@FAULTS
 def test_a_run_whose_worker_always_dies_fails_with_the_cause_and_the_others_finish(
     tmp_path, monkeypatch
 ):
@@ -347,6 +359,7 @@ def test_a_run_whose_worker_always_dies_fails_with_the_cause_and_the_others_fini
     assert entries[1]["file"] is None and all_verify(tmp_path) == []
 
 
+@FAULTS
 @pytest.mark.slow
 def test_a_dask_worker_killed_mid_batch_has_its_runs_retried(tmp_path):
     distributed = pytest.importorskip("distributed")
@@ -392,6 +405,7 @@ def test_a_dask_worker_killed_mid_batch_has_its_runs_retried(tmp_path):
 # ----------------------------------------------------------------------
 # A disk that refuses writes partway
 # ----------------------------------------------------------------------
+@FAULTS
 @pytest.mark.parametrize("fail_at", [6, 7])  # a run file's write, then an index update
 def test_a_disk_refusing_writes_is_one_line_and_a_rerun_continues(tmp_path, fail_at):
     # writes: the index at the start (1), then per run its file and the index (2, 3), ...
@@ -421,6 +435,7 @@ KILL_SEED = 20181015
 KILLS = 20
 
 
+@FAULTS
 @pytest.mark.slow
 def test_twenty_sigkills_lose_nothing(tmp_path):
     rng = random.Random(KILL_SEED)
@@ -483,6 +498,7 @@ def test_twenty_sigkills_lose_nothing(tmp_path):
     )
 
 
+@FAULTS
 def test_a_pool_killed_mid_task_has_its_manager_thread_ended():
     """After ``close(kill=True)`` (an interrupted ensemble) the executor's manager
     thread has ended, so the interpreter's exit does not race it for the wake-up pipe

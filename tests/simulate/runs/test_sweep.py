@@ -16,6 +16,8 @@ from simulate.runs.sweep import run_sweep, sweep_batch
 from simulate.scenes.reading import load_scene
 from tests.simulate.runs.test_ensemble import index, simulate
 
+pytestmark = pytest.mark.full(reason="sweeps through pools and stores")
+
 # A cheap noisy scene: finite volumes, 32 points, two periods; the noise makes
 # each seed a different run.
 CHEAP = ['numerics.method="fd"', "numerics.n=32", "initial.noise_modes=8", "run.periods=2"]

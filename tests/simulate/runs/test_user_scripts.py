@@ -11,6 +11,8 @@ import pytest
 
 from tests.timeouts import HUNG_S
 
+pytestmark = pytest.mark.full(reason="user scripts with pool workers: a process per worker")
+
 SCRIPT = """\
 import simulate
 

@@ -21,6 +21,8 @@ from simulate.travelling import jacobian as jac
 from simulate.travelling.bloch import bloch_space
 from stability.model import EFFECTS
 
+pytestmark = pytest.mark.full(reason="compiles the travelling-wave Jacobians of many shapes")
+
 SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 CASES = {

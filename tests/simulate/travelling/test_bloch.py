@@ -14,6 +14,8 @@ from simulate.travelling.bloch import bloch_space, bloch_spectrum, block_spectru
 from simulate.travelling.moving_frame import moving_frame_jacobian
 from simulate.travelling.waves import Wave, newton, stability, start_from_simulation
 
+pytestmark = pytest.mark.full(reason="Bloch spectra of the travelling waves")
+
 SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 

@@ -22,6 +22,8 @@ from simulate.travelling.continuation import Options, continue_branch, solve_at
 from simulate.travelling.multiwave import stability_band
 from simulate.travelling.waves import newton, stability, start_from_simulation
 
+pytestmark = pytest.mark.full(reason="k-wave branches: long Newton continuations")
+
 ROOT = Path(__file__).resolve().parents[3]
 SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m

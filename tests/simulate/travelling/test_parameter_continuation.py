@@ -29,6 +29,10 @@ from simulate.travelling.continuation import discretisation
 from simulate.travelling.parameter_continuation import continue_in_parameter, scene_at
 from simulate.travelling.waves import newton, start_from_simulation
 
+pytestmark = pytest.mark.full(
+    reason="continues the travelling-wave branch over parameters (minutes)"
+)
+
 SPECTRAL = ['numerics.method="spectral"']
 LAM = load_scene("fig3").lambda_lin_m
 SCENE = load_scene("fig3", [*SPECTRAL, f"tube.length_m={LAM!r}"])

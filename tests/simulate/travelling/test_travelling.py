@@ -101,6 +101,7 @@ def test_neutral_modes_have_eigenvalue_zero_and_are_removed(wave):
     assert st.leading.real < 0  # one wave in a tube of lambda_lin is stable
 
 
+@pytest.mark.full(reason="a continuation to the branch's end")
 def test_branch_end_is_the_linear_neutral_point_of_mode_1():
     """Followed to where it joins the uniform state, the branch ends where mode 1
     turns neutral.  The semi-discrete model linearised at the uniform state is
@@ -132,6 +133,7 @@ def run_cli(*args):
     )
 
 
+@pytest.mark.full(reason="the command through subprocesses")
 @pytest.mark.parametrize(
     "args,word",
     [(["--lengths", "3:1"], "lengths"), (["fig2_closed"], "periodic"), (["nope"], "nope")],
@@ -143,6 +145,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(args, word):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.full(reason="the command through a subprocess")
 def test_cli_json_has_the_keys(tmp_path):
     r = run_cli("--lengths", "1:1.4", "--quick", "--json", "--quiet", "--start-periods", "15")
     assert r.returncode == 0, r.stderr
@@ -162,6 +165,7 @@ def test_cli_json_has_the_keys(tmp_path):
     assert out["branch"][-1]["length_over_lambda_lin"] == pytest.approx(1.4)
 
 
+@pytest.mark.full(reason="runs a figure script")
 def test_figure_quick(tmp_path):
     out = tmp_path / "tw.png"
     r = subprocess.run(
