@@ -58,6 +58,7 @@ def test_printed_onset_criterion_wrong_answer_fraction(result, record_property):
     assert result.wrong_instability_vs_lubrication_range < 0.05
 
 
+@pytest.mark.full(reason="a sweep of random parameter sets")
 def test_lambda_lin_approximation_error(result):
     # Where the printed lambda_lin is exact, the approximation pi sqrt(a eta) (D/(mu E))^(1/4)
     # is off by up to a factor 4 (it assumes sigma0/eps_sigma - E ~ E); with

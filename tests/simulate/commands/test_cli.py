@@ -10,6 +10,9 @@ import pytest
 from tests.commands import simulate
 
 
+@pytest.mark.full(
+    reason="the mode scene's program through the command (the fast tier runs it by the API)"
+)
 def test_run_writes_npz_and_json_summary(tmp_path):
     out = tmp_path / "mode.npz"
     r = simulate("run", "mode", "--quiet", "--json", "-o", str(out), cwd=tmp_path)
@@ -31,6 +34,9 @@ def test_bad_scene_is_one_line_and_exit_2(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.full(
+    reason="a variant's own program (the fast tier refuses bad laws: stability/test_laws.py)"
+)
 def test_a_variant_run_records_its_laws_and_a_bad_law_is_exit_2(tmp_path):
     out = tmp_path / "hill.npz"
     r = simulate("run", "hill", "--set", "run.periods=2", "--quiet", "-o", str(out), cwd=tmp_path)

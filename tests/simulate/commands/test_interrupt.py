@@ -31,6 +31,7 @@ GRID = ['numerics.method="fd"', "numerics.n=64", "initial.noise_modes=16", "nume
 SETS = [*GRID, "run.periods=13"]
 
 
+@pytest.mark.full(reason="two runs of their own shape")
 def test_an_interrupted_run_keeps_its_frames_and_continues_to_the_same_state(tmp_path, monkeypatch):
     import simulate.engine.integrate as I
 

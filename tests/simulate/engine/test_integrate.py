@@ -45,6 +45,7 @@ def exact(t):
     return np.array([1 / (1 - t), np.exp(-np.sin(t))])
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 @pytest.mark.parametrize("method,order", [("dopri5", 4), ("bs32", 3)])
 def test_dense_output_has_its_order(method, order):
     y0 = exact(0.0).reshape(1, 2, 1)
@@ -87,6 +88,7 @@ def test_chunks_take_the_steps_of_one_solve():
         assert np.abs(res.y[0, :, :, 0] - exact(ts).T).max() < 1e-7
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 def test_fixed_steps_are_exact_multiples_of_dt():
     y0 = exact(0.0).reshape(1, 2, 1)
     ts = np.array([0.0, 0.013, 0.25, 0.3])
@@ -129,6 +131,7 @@ def fig3_batch(method, seeds, periods=2.0):
     return solver, y0, ts, L
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 def test_fig3_run_is_within_its_tolerance_at_every_save():
     solver, y0, ts, L = fig3_batch("fd", [0])
     ts = np.linspace(ts[0], ts[-1], 81)  # T/40: shorter than the steps
@@ -243,6 +246,7 @@ def test_every_method_is_the_pair_it_claims():
         assert m.stages == len(tab.c) + 1 - int(tab.fsal), name  # new evaluations per step
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 @pytest.mark.parametrize("method", ["dopri5", "bs32"])
 def test_the_reported_right_hand_sides_are_the_calls(method):
     calls = []
@@ -274,6 +278,7 @@ def _mean_step(n: int, rtol: float) -> dict:
     return run(load_scene("fig3", sets)).work
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 def test_the_chosen_step_shows_where_stability_sets_it():
     # Without the cut-off the finite-volume grid's diffusion limit 4D/dz^2 caps the
     # step at fine n: there the mean step no longer moves with rtol, while on a
@@ -286,6 +291,7 @@ def test_the_chosen_step_shows_where_stability_sets_it():
     assert fine[0]["dt_mean_s"] / fine[1]["dt_mean_s"] < 1.15
 
 
+@pytest.mark.full(reason="the integrator's details, each on its own program")
 def test_fixed_steps_are_reported_as_such():
     from simulate.runs.runner import run
 

@@ -181,7 +181,7 @@ def test_a_small_mode_at_default_settings_is_the_exact_linear_solution(method, a
     assert err < 1e-3, err
 
 
-@pytest.mark.parametrize("method", ["spectral", "fd"])
+@pytest.mark.parametrize("method", fast_first(["fd", "spectral"], 1, "the fig3 scene's programs"))
 def test_volume_is_conserved_to_round_off_in_periodic_tubes(method):
     sc = load_scene("fig3", [f"numerics.method={method!r}".replace("'", '"'), "run.periods=5"])
     summary = run(sc).summary()

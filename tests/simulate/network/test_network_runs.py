@@ -48,6 +48,7 @@ def test_a_network_run_is_saved_loaded_and_drawn(star, tmp_path):
     assert (tmp_path / "star.png").stat().st_size > 10_000
 
 
+@pytest.mark.full(reason="two runs")
 def test_a_run_continues_from_its_file(star, tmp_path):
     first = simulate.run(star)
     path = first.save(tmp_path / "first.npz")

@@ -59,6 +59,7 @@ def test_batch_titles_name_the_scene_once_and_sweeps_their_unit(directories, tmp
     assert sizes.get_position().width > 0.6  # the whole row (half of it: 0.39)
 
 
+@pytest.mark.full(reason="an ensemble and a sweep (module fixture)")
 def test_a_run_that_kept_its_last_frames_says_when_they_start(directories):
     ensemble, _ = directories
     first = ensemble[0]
@@ -77,6 +78,7 @@ def test_help_is_plain_text(argv, capsys):
         assert "--unset" in text and "docs/scenes.md" in text
 
 
+@pytest.mark.full(reason="a closed tube's run of its own shape")
 def test_a_pattern_of_none_is_explained(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert simulate_main.main(["run", "fig2_closed", "--quiet", "--set", "run.periods=1"]) == 0

@@ -9,6 +9,7 @@ from simulate.runs.runner import run
 from simulate.scenes.reading import load_scene
 
 
+@pytest.mark.full(reason="a nonlinear run (the fast tier has the closed mode)")
 def test_closed_ends_hold_radius_and_concentration():
     r = run(load_scene("fig2_closed", ["run.periods=5"]))
     assert np.all(r.eps[:, [0, -1]] == 0.0)
@@ -16,6 +17,7 @@ def test_closed_ends_hold_radius_and_concentration():
     assert np.abs(r.eps).max() > 1e-3  # something happened inside
 
 
+@pytest.mark.full(reason="a nonlinear run (the fast tier has the sealed mode)")
 def test_sealed_ends_have_no_flux_and_conserve_volume():
     r = run(load_scene("fig2_closed", ["run.periods=5", 'tube.boundary="sealed"']))
     assert np.all(r.Q[:, [0, -1]] == 0.0)

@@ -11,6 +11,9 @@ from simulate.scenes.initial import resample
 from simulate.scenes.reading import load_scene
 
 
+@pytest.mark.full(
+    reason="a growing run through two refinements (the fast tier has the growing mode)"
+)
 def test_growing_tube_refines_and_stays_bounded():
     sc = load_scene(
         "fig4_growth",

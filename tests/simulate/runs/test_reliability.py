@@ -222,6 +222,7 @@ def test_a_flipped_byte_is_caught_by_the_checksum(tmp_path):
     assert all_verify(tmp_path) == []
 
 
+@pytest.mark.full(reason="an ensemble of its own")
 def test_an_index_from_before_checksums_is_checked_by_the_zip_crcs(tmp_path):
     run_ensemble("mode", [0, 1], tmp_path, overrides=SHORT, workers=0, progress=False)
     idx = index(tmp_path)

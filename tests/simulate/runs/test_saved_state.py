@@ -28,6 +28,7 @@ def test_a_continued_run_is_the_longer_run(tmp_path):
     assert np.abs(more.c[-1] - whole.c[-1]).max() < 1e-8
 
 
+@pytest.mark.full(reason="runs on two grids")
 def test_a_state_is_resampled_to_another_grid(tmp_path):
     method = 'numerics.method="spectral"'
     spectral = [method, "numerics.n=64", "initial.noise_modes=8", "run.periods=1"]
@@ -67,6 +68,7 @@ def test_state_with_noise_is_refused(tmp_path):
         load_scene(path)
 
 
+@pytest.mark.full(reason="a run of its own shape")
 def test_another_tube_is_one_line_and_exit_2(tmp_path):
     first = run(load_scene("fig3", [*BASE, "run.periods=0.5"]))
     saved = first.save(tmp_path / "a.npz")

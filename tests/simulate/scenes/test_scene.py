@@ -566,6 +566,7 @@ def test_a_variant_scene_records_its_laws_and_round_trips():
     assert "laws" not in load_scene("fig3").to_dict()["model"]  # the paper's: unchanged
 
 
+@pytest.mark.full(reason="derives a variant's theory")
 def test_laws_and_constants_can_be_overridden():
     s = load_scene("hill", ["model.constants.n=3", 'model.laws.release="exp(eps/eps_c)"'])
     assert dict(s.laws.constants)["n"] == 3

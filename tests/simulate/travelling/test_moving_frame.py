@@ -15,6 +15,8 @@ from simulate.travelling.bloch import bloch_space, block_spectrum, tile
 from simulate.travelling.moving_frame import eigen, spectrum
 from simulate.travelling.waves import newton, start_from_simulation
 
+pytestmark = pytest.mark.full(reason="travelling-wave Bloch blocks")
+
 SCENE = load_scene("fig3", ["tube.length=1.0", 'numerics.method="spectral"'])
 LAM = SCENE.lambda_lin_m
 

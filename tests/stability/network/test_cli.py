@@ -112,6 +112,7 @@ def _run(*args, cwd):
     )
 
 
+@pytest.mark.full(reason="a subprocess")
 def test_a_network_scene_through_the_command_line(tmp_path):
     (tmp_path / "star.toml").write_text(SCENE)
     proc = _run("star.toml", "--json", "--count", "3", cwd=tmp_path)
