@@ -53,6 +53,7 @@ def test_an_existing_result_is_kept_unless_force_is_given(tmp_path, monkeypatch,
     assert (tmp_path / "m.npz").read_bytes() != before
 
 
+@pytest.mark.full(reason="two runs (the fast tier keeps the refusal to overwrite)")
 def test_a_run_never_writes_over_its_initial_state(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert run(capsys, "mode", *QUICK)[0] == 0

@@ -81,7 +81,9 @@ VARIANTS = [
 ]
 
 
-@pytest.mark.parametrize("kind,tol", [("spectral", 5e-3), ("fd", 2e-2)])
+@pytest.mark.parametrize(
+    "kind,tol", fast_first([("fd", 2e-2), ("spectral", 5e-3)], 1, "a variant's spectral program")
+)
 @pytest.mark.parametrize(
     "laws,constants",
     fast_first(VARIANTS, 1, "a derivation and programs per variant"),

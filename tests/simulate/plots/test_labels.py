@@ -86,6 +86,7 @@ def test_a_pattern_of_none_is_explained(tmp_path, monkeypatch, capsys):
     assert line.split(": ", 1)[1] == "none (the Fig 3 classes are for periodic tubes)"
 
 
+@pytest.mark.full(reason="derives and pretty-prints every criterion")
 def test_symbolic_output_defines_every_symbol_it_prints(capsys):
     assert stability_main(["criteria", "--symbolic"]) == 0
     out = capsys.readouterr().out

@@ -265,6 +265,7 @@ def test_each_storage_keeps_what_it_says(tmp_path):
     assert sizes["last:2"] < sizes["all"] / 2
 
 
+@pytest.mark.full(reason="an ensemble of its own, run twice")
 def test_a_resume_asking_for_more_than_was_stored_reruns(tmp_path):
     run_ensemble("mode", [0, 1], tmp_path, overrides=SHORT, workers=0, store="summary",
                  progress=False)  # fmt: skip
