@@ -6,11 +6,13 @@ so CI derives or reads the shipped expressions, never a developer's cache.)
 Two tiers: ``pytest`` runs the fast tier, ``pytest --full`` every test.  A test
 leaves the fast tier only by a ``full`` marker that says why
 (``@pytest.mark.full(reason="...")`` or a module's ``pytestmark``); what the
-fast tier must still cover is checked by ``tests/test_tiers.py``."""
+fast tier must still cover is checked by ``tests/test_tiers.py``.  A command line
+that names tests (``-m``, ``-k``, files) picks from every test."""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import matplotlib
 
@@ -39,9 +41,21 @@ def full_reason(item: pytest.Item) -> str | None:
     return reason
 
 
+def _selects(config: pytest.Config) -> bool:
+    """Whether the command line picks tests itself (``-m``, ``-k``, files or node ids
+    other than the test folder): then it picks from every test, so that ``pytest -m
+    hard`` and ``pytest tests/figures/test_fig5.py`` run what they name."""
+    if config.getoption("markexpr") or config.getoption("keyword"):
+        return True
+    if config.args_source != pytest.Config.ArgsSource.ARGS:
+        return False
+    folders = {(config.rootpath / p).resolve() for p in config.getini("testpaths")}
+    return any(Path(a.split("::")[0]).resolve() not in folders for a in config.args)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     reasons = {item.nodeid: full_reason(item) for item in items}
-    if config.getoption("--full"):
+    if config.getoption("--full") or _selects(config):
         return
     fast = [item for item in items if reasons[item.nodeid] is None]
     left = [item for item in items if reasons[item.nodeid] is not None]
@@ -53,6 +67,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 def pytest_report_header(config: pytest.Config) -> str:
     if config.getoption("--full"):
         return "tier: full (every test)"
+    if _selects(config):
+        return "tier: the tests named (-m, -k or paths pick from every test)"
     return "tier: fast (pytest --full runs every test)"
 
 
