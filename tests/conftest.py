@@ -18,6 +18,17 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+# XLA's backend optimisation off for the tests' programs (and the commands they start):
+# the fast tier took 164 CPU-s with it off against 190-212 with it on (2026-12-22), every
+# tolerance holding; the tests' runs are short, so compiling is most of their cost.  Not
+# for benchmarks or users' runs (they never load this file); JAX's compilation cache keys
+# on XLA_FLAGS, so these programs are never handed to a user's run.  A flag already in
+# XLA_FLAGS wins.
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0"
+    ).strip()
+
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
