@@ -58,6 +58,7 @@ FAST: dict[str, list[str]] = {
     ],
     "refused input: a bad parameter, scene key, law and network, in one line": [
         "tests/stability/test_api.py::test_bad_input_is_a_value_error_naming_it[",
+        "tests/stability/test_api.py::test_the_command_refuses_bad_input_in_one_line_with_exit_2[",
         "tests/simulate/scenes/test_scene.py::test_errors_name_the_file_and_the_key[",
         "tests/stability/test_laws.py::test_bad_text_is_refused_in_one_line[",
         NETWORK

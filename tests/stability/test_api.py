@@ -18,6 +18,7 @@ from stability.parameters import Parameters
 from stability.phase_diagram import compute
 from stability.spectrum import analyse as spectrum_of
 from stability.spectrum import eigenvalues
+from tests import commands
 
 
 def _cli_json(capsys, *args: str) -> dict:
@@ -214,3 +215,18 @@ def test_the_theory_never_imports_simulate_or_jax():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["lambda-lin", "--param", "mu=-1"], "parameter 'mu' must be positive, got -1.0"),
+        (["report", "--param", "muu=1"], "unknown parameter 'muu'; known: mu, a, E,"),
+        (["report", "--scene", "no-such-scene"], "no-such-scene"),
+    ],
+)
+def test_the_command_refuses_bad_input_in_one_line_with_exit_2(argv, message):
+    r = commands.stability(*argv)
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.splitlines()) == 1 and message in r.stderr, r.stderr
+    assert r.stderr.startswith("stability: error: ")
