@@ -52,6 +52,8 @@ import numpy as np
 
 __all__ = [
     "class_shares",
+    "share_difference_interval",
+    "mean_difference_interval",
     "spatial_spectrum",
     "wave_size",
     "wilson_interval",
@@ -234,6 +236,53 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return max(centre - half, 0.0), min(centre + half, 1.0)
+
+
+def share_difference_interval(
+    k1: int, n1: int, k2: int, n2: int, z: float = 1.959963984540054
+) -> tuple[float, float, float]:
+    """The difference of two shares ``k1/n1 - k2/n2`` with Newcombe's hybrid score
+    interval (95 % by default; Newcombe, *Stat. Med.* 17, 873 (1998), method 10).
+
+    Each share's Wilson interval (:func:`wilson_interval`) is combined with the
+    other's, so the interval stays within ``[-1, 1]`` and behaves at shares of 0
+    or 1, where the Wald interval collapses.  Returns ``(difference, low, high)``;
+    an empty sample says nothing (its share counts as 0 with the interval [0, 1]).
+    Two samples of one population give an interval covering 0 in about 95 % of
+    draws: two ensembles agree in a class when it does.
+    """
+    p1 = k1 / n1 if n1 else 0.0
+    p2 = k2 / n2 if n2 else 0.0
+    l1, u1 = wilson_interval(k1, n1, z)
+    l2, u2 = wilson_interval(k2, n2, z)
+    d = p1 - p2
+    # the Wilson bounds equal the share at 0 or n only up to round-off
+    low = d - math.hypot(max(p1 - l1, 0.0), max(u2 - p2, 0.0))
+    high = d + math.hypot(max(u1 - p1, 0.0), max(p2 - l2, 0.0))
+    return d, max(low, -1.0), min(high, 1.0)
+
+
+def mean_difference_interval(x, y, level: float = 0.95) -> tuple[float, float, float]:
+    """The difference of the means of two samples ``mean(x) - mean(y)`` with Welch's
+    interval (unequal variances, the Welch-Satterthwaite degrees of freedom).
+
+    Returns ``(difference, low, high)``; ``(difference, nan, nan)`` when a sample
+    has fewer than two values or both have no spread.
+    """
+    from scipy.stats import t as student
+
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    d = float(x.mean() - y.mean()) if x.size and y.size else math.nan
+    if x.size < 2 or y.size < 2:
+        return d, math.nan, math.nan
+    vx, vy = x.var(ddof=1) / x.size, y.var(ddof=1) / y.size
+    se2 = vx + vy
+    if se2 == 0:
+        return d, math.nan, math.nan
+    df = se2**2 / (vx**2 / (x.size - 1) + vy**2 / (y.size - 1))
+    half = float(student.ppf(0.5 + level / 2, df)) * math.sqrt(se2)
+    return d, d - half, d + half
 
 
 def class_shares(classes) -> dict[str, tuple[int, float, float, float]]:
