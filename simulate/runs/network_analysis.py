@@ -44,6 +44,7 @@ __all__ = [
     "distance_spectrum",
     "network_wave_size",
     "tracer_spreading",
+    "tube_frames",
 ]
 
 
@@ -232,3 +233,70 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
         return out | {"D_eff_m2_per_s": None}
     slope = np.polyfit(t[fit] - t[0], sigma2[fit], 1)[0]
     return out | {"D_eff_m2_per_s": float(slope / 2)}
+
+
+def tube_frames(network, cells, eps_cells, eps_nodes, *, start=None) -> tuple[np.ndarray, bool]:
+    """The frames of a network that is one tube, a cycle or a path, as a tube's.
+
+    A cycle (every node of degree 2, a one-edge ring included) is a periodic
+    tube: its points in order around it from ``start``, each node before the
+    cells of the edge leaving it; a path is a tube from its end ``start`` to its
+    other end, both nodes included.  The tube's analysis
+    (:mod:`simulate.runs.analysis`: the wave size, the Fig 3 classes) then reads
+    the network's run as the tube's.
+
+    Parameters
+    ----------
+    network, cells
+        The run's :class:`~stability.network.Network` and cells per edge.
+    eps_cells, eps_nodes
+        The strain ``(n_t, cells)`` (edge order) and ``(n_t, nodes)``.
+    start
+        The node (its name or index) the tube starts at; default node 0 of a
+        cycle, and a path's ``flow`` end if it has one, else its first end.
+
+    Returns
+    -------
+    (numpy.ndarray, bool)
+        The frames ``(n_t, points)`` along the tube, evenly spaced, and whether
+        the tube is periodic.
+
+    Raises
+    ------
+    ValueError
+        If the network is not one cycle or one path, or its cells are not evenly
+        spaced along it (the tube's analysis assumes an even grid).
+    """
+    deg = network.degree
+    V, E = network.n_nodes, network.n_edges
+    periodic = bool(np.all(deg == 2))
+    if not periodic and not (E == V - 1 and np.all(deg <= 2)):
+        raise ValueError("tube_frames: the network is neither one cycle nor one path")
+    dz = np.asarray(network.lengths_m) / np.asarray(cells)
+    if not np.allclose(dz, dz[0], rtol=1e-9):
+        raise ValueError(
+            f"tube_frames: the cells are not evenly spaced (dz {dz.min()}..{dz.max()} m)"
+        )
+    names = [str(n) for n in network.nodes]
+    if start is None:
+        leaves = [i for i in range(V) if deg[i] == 1]
+        flow = [i for i in leaves if network.ends[i] == "flow"]
+        node = 0 if periodic else (flow or leaves)[0]
+    else:
+        node = names.index(str(start)) if str(start) in names else int(start)
+        if not periodic and deg[node] != 1:
+            raise ValueError(f"tube_frames: the start {start!r} is not an end of the path")
+    offsets = np.r_[0, np.cumsum(np.asarray(cells) - 1)]
+    columns, used = [], set()
+    for _ in range(E):
+        e = next(k for k, (u, v) in enumerate(network.edges) if k not in used and node in (u, v))
+        used.add(e)
+        u, v = network.edges[e]
+        interior = np.arange(offsets[e], offsets[e + 1])
+        forward = u == node
+        columns.append(eps_nodes[:, [node]])
+        columns.append(eps_cells[:, interior if forward else interior[::-1]])
+        node = v if forward else u
+    if not periodic:
+        columns.append(eps_nodes[:, [node]])
+    return np.concatenate(columns, axis=1), periodic
