@@ -17,7 +17,7 @@ from simulate.runs.analysis import (
     flow_stats,
     wave_size,
 )
-from simulate.runs.network_analysis import network_wave_size, point_volumes
+from simulate.runs.network_analysis import network_wave_size, point_volumes, tube_frames
 
 __all__ = ["RunResult", "SUMMARY_PERIODS", "run_period", "last_periods_start"]
 
@@ -92,8 +92,16 @@ class RunResult:
         L_end = float(self.L[n_ok - 1])
         net, osc = flow_stats(self.Q[sl])
         network = {}
+        frames = self.eps[sl]  # what the Fig 3 classes read (a periodic tube's)
         if self.is_network:
             periodic = False
+            if np.all(sc.network.degree == 2):  # one cycle: the periodic tube's classes
+                try:
+                    frames, periodic = tube_frames(
+                        sc.network, sc.numerics.cells, self.eps[sl], self.node_eps[sl]
+                    )
+                except ValueError:  # unevenly spaced cells: no tube to read it as
+                    periodic = False
             pattern = network_wave_size(
                 sc.network, sc.numerics.cells, self.eps[sl], self.node_eps[sl], self.t[sl]
             )
@@ -126,9 +134,9 @@ class RunResult:
             "osc_flow_m3_per_s": osc,
             "max_abs_eps": float(np.abs(self.eps[sl]).max()),
             "volume_drift": drift if sc.growth is None else None,
-            "pattern": classify_pattern(self.eps[sl]) if periodic else None,
+            "pattern": classify_pattern(frames) if periodic else None,
             # the pattern, or decayed / stationary (analysis.classify_outcome)
-            "outcome": classify_outcome(self.eps[sl]) if periodic else None,
+            "outcome": classify_outcome(frames) if periodic else None,
             "work": self.work,
         }
         return out

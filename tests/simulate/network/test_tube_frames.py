@@ -87,3 +87,26 @@ def test_other_networks_and_uneven_cells_are_refused():
         tube_frames(net, [40, 40], np.zeros((1, 78)), np.zeros((1, 3)))
     with pytest.raises(ValueError, match="not an end"):
         tube_frames(net, [40, 60], np.zeros((1, 98)), np.zeros((1, 3)), start="m")
+
+
+@pytest.mark.full(reason="simulates rings (a compiled network program)")
+def test_a_ring_runs_summary_has_the_tubes_class(tmp_path):
+    """A ring's summary classes its last ten periods as the periodic tube's frames
+    (node, then cells, from z = 0) are classed; a star's has no class."""
+    import simulate
+    from simulate.runs.analysis import classify_outcome
+
+    path = tmp_path / "ring.toml"
+    path.write_text(
+        '[network]\ngenerator = "ring"\nlength = 2.0\nsegments = 2\n[run]\nperiods = 40\n'
+    )
+    for seed in (0, 1):
+        r = simulate.run(path, {"initial.seed": seed})
+        rec = r.record
+        window = slice(len(rec.t) - 101, None)  # the summary's last ten periods
+        net, cells = rec.scene.network, rec.scene.numerics.cells
+        frames, periodic = tube_frames(net, cells, rec.eps[window], rec.node_eps[window])
+        assert periodic
+        assert r.summary["pattern"] == classify_pattern(frames)
+        assert r.summary["outcome"] == classify_outcome(frames)
+    assert simulate.run("star", {"run.periods": 5}).summary["pattern"] is None
