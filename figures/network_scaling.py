@@ -26,6 +26,10 @@ Command
     is kept), writes ``network_scaling.json`` (every network's wave size,
     diameter, total length, edges, nodes, cycles and the statistics per size)
     and draws ``network_scaling.png``/``.pdf`` beside this script.
+    ``--radius-spread 0`` runs networks of equal radii instead (into
+    ``runs/network_scaling_spread0``; give ``-o`` another name).  Rerunning the
+    command resumes the sweeps and recollects (``runs_wall_s`` per size, the
+    runs' own wall times from the index, survives resuming).
     ``--plot-only`` redraws from the JSON.  ``--quick`` (sizes 1.5 and 2.5, two
     networks each, 15 periods) checks the plumbing for the tests.
 
@@ -66,9 +70,10 @@ def points(size: float) -> int:
     return max(4, round(DENSITY * size * size))
 
 
-def overrides(size: float, periods: int) -> list[str]:
-    """The overrides of scene ``physarum`` for one size."""
-    return [f"network.size={size}", f"network.points={points(size)}", f"run.periods={periods}"]
+def overrides(size: float, periods: int, spread: float | None = None) -> list[str]:
+    """The overrides of scene ``physarum`` for one size (and radius spread, if given)."""
+    out = [f"network.size={size}", f"network.points={points(size)}", f"run.periods={periods}"]
+    return out + ([f"network.radius_spread={spread}"] if spread is not None else [])
 
 
 def members(size: float) -> int:
@@ -77,13 +82,13 @@ def members(size: float) -> int:
     return 4 if p <= 30 else (2 if p <= 120 else 1)
 
 
-def describe(size: float, seed: int) -> dict:
+def describe(size: float, seed: int, spread: float | None = None) -> dict:
     """The network of one size and seed: its edges, nodes, cycles, degrees, lengths."""
     import networkx as nx
 
     import simulate
 
-    scene = simulate.load_scene("physarum", [*overrides(size, 1), f"network.seed={seed}"])
+    scene = simulate.load_scene("physarum", [*overrides(size, 1, spread), f"network.seed={seed}"])
     net, lam = scene.network, scene.lambda_lin_m
     G = nx.MultiGraph()
     G.add_nodes_from(range(net.n_nodes))
@@ -101,7 +106,7 @@ def describe(size: float, seed: int) -> dict:
     }
 
 
-def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool) -> dict:
+def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool, spread=None) -> dict:
     """One sweep over ``network.seed`` per size; returns the wall time of each."""
     import simulate
 
@@ -112,7 +117,7 @@ def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool) ->
             "physarum",
             {"network.seed": list(range(networks))},
             runs / f"size-{s:g}",
-            overrides=overrides(s, periods),
+            overrides=overrides(s, periods, spread),
             workers=1,
             members=members(s),
             store="summary",
@@ -123,7 +128,7 @@ def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool) ->
     return walls
 
 
-def collect(sizes, runs: Path) -> dict:
+def collect(sizes, runs: Path, spread: float | None = None) -> dict:
     """Every network's pattern size and shape, and the statistics per size."""
     import simulate
     from simulate.runs.analysis import wilson_interval
@@ -150,7 +155,7 @@ def collect(sizes, runs: Path) -> dict:
                 "period_s": summ["period_s"],
                 "max_abs_eps": summ["max_abs_eps"],
                 "wall_s": e.get("wall_s"),
-            } | describe(s, seed)
+            } | describe(s, seed, spread)
             here.append(row)
         rows += here
         if not here:
@@ -165,6 +170,7 @@ def collect(sizes, runs: Path) -> dict:
                 "size": s,
                 "points": points(s),
                 "networks": len(here),
+                "runs_wall_s": float(sum(r["wall_s"] or 0.0 for r in here)),  # survives resumes
                 "diameter_median": float(np.median(d)),
                 "total_length_median": float(np.median(tot)),
                 "wave_size_median": float(np.median(w)),
@@ -183,8 +189,10 @@ def collect(sizes, runs: Path) -> dict:
                 },  # fmt: skip
             }
         )
+    within = {f"{p['size']:g}": correlations([r for r in rows if r["size"] == p["size"]])
+              for p in per_size}  # fmt: skip
     return {"networks": rows, "per_size": per_size, "failed": failed,
-            "correlations": correlations(rows)}  # fmt: skip
+            "correlations": correlations(rows), "correlations_within_size": within}  # fmt: skip
 
 
 def median_interval(x: np.ndarray) -> list[float]:
@@ -284,8 +292,9 @@ def plot(data: dict, out: Path) -> list[Path]:
         ax.legend(fontsize=7)
     p = data["protocol"]
     fig.suptitle(
-        f"Pattern size on random Physarum-like networks: {p['networks']} networks per size, "
-        f"{p['periods']} periods, noise 0.01 (network_wave_size, last 10 periods)",
+        f"Pattern size on random Physarum-like networks (radius spread {p['radius_spread']:g}): "
+        f"{p['networks']} networks per size, {p['periods']} periods, noise 0.01 "
+        "(network_wave_size, last 10 periods)",
         fontsize=10,
     )
     from stability.figure_io import save_png_and_pdf
@@ -304,6 +313,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--networks", type=int, default=None, help=f"per size ({NETWORKS})")
     parser.add_argument("--sizes", default=None, help="comma-separated sides in lambda_lin")
     parser.add_argument("--periods", type=int, default=None, help=f"per run ({PERIODS})")
+    parser.add_argument(
+        "--radius-spread", type=float, default=None, help="network.radius_spread (the scene's 0.25)"
+    )
     args = parser.parse_args(argv)
     if args.plot_only:
         data = require_data(data_path(args.output))
@@ -323,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
         "network_scaling_quick" if args.quick else "network_scaling"
     )
     start = time.perf_counter()
-    walls = run_sizes(sizes, networks, periods, runs, not args.quiet)
+    walls = run_sizes(sizes, networks, periods, runs, not args.quiet, args.radius_spread)
     wall = time.perf_counter() - start
     from simulate import machine
 
@@ -343,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s_per_size": walls,
         "machine": machine(),
         "tube": tube_curve(),
-    } | collect(sizes, runs)
+    } | collect(sizes, runs, args.radius_spread)
     path = write_data(data_path(args.output), data)
     paths = plot(data, args.output)
     for p in data["per_size"]:
