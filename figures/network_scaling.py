@@ -291,8 +291,9 @@ def plot(data: dict, out: Path) -> list[Path]:
         ax.set_ylim(0, max(4.5, float(np.max(y)) * 1.1 if y.size else 4.5))
         ax.legend(fontsize=7)
     p = data["protocol"]
+    spread = p.get("radius_spread", 0.25)
     fig.suptitle(
-        f"Pattern size on random Physarum-like networks (radius spread {p['radius_spread']:g}): "
+        f"Pattern size on random Physarum-like networks (radius spread {spread:g}): "
         f"{p['networks']} networks per size, {p['periods']} periods, noise 0.01 "
         "(network_wave_size, last 10 periods)",
         fontsize=10,
@@ -348,6 +349,7 @@ def main(argv: list[str] | None = None) -> int:
             "networks": networks,
             "noise_seed": 0,
             "periods": periods,
+            "radius_spread": 0.25 if args.radius_spread is None else args.radius_spread,
             "observable": "network_wave_size, last 10 periods",
         },  # fmt: skip
         "runs_dir": str(runs),
