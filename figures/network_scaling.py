@@ -219,7 +219,10 @@ def correlations(rows: list[dict]) -> dict:
     w = [r["wave_size_over_lambda_lin"] for r in rows]
     out = {}
     for key in ("diameter_over_lambda_lin", "total_length_over_lambda_lin", "cycles"):
-        res = spearmanr(w, [r[key] for r in rows])
+        x = [r[key] for r in rows]
+        if len(set(x)) < 2:  # the same for every network (cycles, at one size)
+            continue
+        res = spearmanr(w, x)
         out[key] = {"rho": float(res.statistic), "p": float(res.pvalue), "n": len(rows)}
     return out
 
@@ -332,9 +335,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--sizes: expected numbers separated by commas, got {args.sizes!r}")
     networks = args.networks or (2 if args.quick else NETWORKS)
     periods = args.periods or (15 if args.quick else PERIODS)
-    runs = args.runs or ROOT / "runs" / (
-        "network_scaling_quick" if args.quick else "network_scaling"
-    )
+    name = "network_scaling_quick" if args.quick else "network_scaling"
+    if args.radius_spread is not None:
+        name += f"_spread{args.radius_spread:g}"
+    runs = args.runs or ROOT / "runs" / name
     start = time.perf_counter()
     walls = run_sizes(sizes, networks, periods, runs, not args.quiet, args.radius_spread)
     wall = time.perf_counter() - start
