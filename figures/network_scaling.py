@@ -20,7 +20,7 @@ What it shows
     network grows; each network is its own ``network.seed`` (noise seed 0).
 
 Command
-    ``python figures/network_scaling.py [--networks 20] [--sizes 1.5,2,3,4,6,8,11]``
+    ``python figures/network_scaling.py [--networks 20] [--sizes 1.5,2,3,4,6,8,11] [--workers W]``
     runs one sweep per size into ``runs/network_scaling/size-<s>``
     (:func:`simulate.sweep`: resumable, ``--store summary``, so only the index
     is kept), writes ``network_scaling.json`` (every network's wave size,
@@ -106,7 +106,9 @@ def describe(size: float, seed: int, spread: float | None = None) -> dict:
     }
 
 
-def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool, spread=None) -> dict:
+def run_sizes(
+    sizes, networks: int, periods: int, runs: Path, progress: bool, spread=None, workers: int = 1
+) -> dict:
     """One sweep over ``network.seed`` per size; returns the wall time of each."""
     import simulate
 
@@ -118,7 +120,7 @@ def run_sizes(sizes, networks: int, periods: int, runs: Path, progress: bool, sp
             {"network.seed": list(range(networks))},
             runs / f"size-{s:g}",
             overrides=overrides(s, periods, spread),
-            workers=1,
+            workers=workers,
             members=members(s),
             store="summary",
             progress=progress,
@@ -313,6 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         HERE / "network_scaling.png",
         quick="sizes 1.5 and 2.5, 2 networks, 15 periods",
         runs="run directory (runs/network_scaling)",
+        workers=True,
     )
     parser.add_argument("--networks", type=int, default=None, help=f"per size ({NETWORKS})")
     parser.add_argument("--sizes", default=None, help="comma-separated sides in lambda_lin")
@@ -340,7 +343,9 @@ def main(argv: list[str] | None = None) -> int:
         name += f"_spread{args.radius_spread:g}"
     runs = args.runs or ROOT / "runs" / name
     start = time.perf_counter()
-    walls = run_sizes(sizes, networks, periods, runs, not args.quiet, args.radius_spread)
+    walls = run_sizes(
+        sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers
+    )
     wall = time.perf_counter() - start
     from simulate import machine
 

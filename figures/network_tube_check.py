@@ -22,7 +22,7 @@ What it shows
     (:func:`simulate.runs.analysis.mean_difference_interval`).
 
 Command
-    ``python figures/network_tube_check.py [--seeds 200] [--flow-seeds 20]`` runs
+    ``python figures/network_tube_check.py [--seeds 200] [--flow-seeds 20] [--workers W]`` runs
     the ensembles into ``runs/network_tube_check`` (:func:`simulate.ensemble`:
     resumable; the rings' and tubes' summaries only, the paths' and Fig 5
     tubes' last ten periods), writes ``network_tube_check.json`` and draws
@@ -100,13 +100,13 @@ def scene_file(directory: Path, name: str, text: str) -> Path:
     return path
 
 
-def run_rings(lengths, seeds, periods, runs: Path, progress: bool) -> None:
+def run_rings(lengths, seeds, periods, runs: Path, progress: bool, workers: int = 1) -> None:
     """For each length, an ensemble of rings and one of periodic tubes (summaries)."""
     import simulate
 
     for L in lengths:
         ring = scene_file(runs, f"ring-{L:g}", RING.format(L=L, periods=periods, rtol=RTOL))
-        common = dict(seeds=range(seeds), workers=1, store="summary", progress=progress)
+        common = dict(seeds=range(seeds), workers=workers, store="summary", progress=progress)
         simulate.ensemble(ring, directory=runs / f"ring-{L:g}", **common)
         n = round(CELLS_PER_LAMBDA * L)
         tube = [f"tube.length={L}", 'numerics.method="fd"', f"numerics.n={n}",
@@ -114,13 +114,13 @@ def run_rings(lengths, seeds, periods, runs: Path, progress: bool) -> None:
         simulate.ensemble("fig3", directory=runs / f"tube-{L:g}", overrides=tube, **common)
 
 
-def run_flows(points, seeds, periods, runs: Path, progress: bool) -> None:
+def run_flows(points, seeds, periods, runs: Path, progress: bool, workers: int = 1) -> None:
     """At each (J_net, J_osc), the flow path and Fig 5's tube (last ten periods kept)."""
     import simulate
 
     path = scene_file(runs, "flow-path", PATH.format(periods=periods))
     n = round(3 * CELLS_PER_LAMBDA)
-    common = dict(seeds=range(seeds), workers=1, store="last:10", progress=progress)
+    common = dict(seeds=range(seeds), workers=workers, store="last:10", progress=progress)
     for i, (jn, jo) in enumerate(points):
         flow = [f"flow.J_net={jn}", f"flow.J_osc={jo}"]
         simulate.ensemble(path, directory=runs / f"path-{i}", overrides=flow, **common)
@@ -343,6 +343,7 @@ def main(argv: list[str] | None = None) -> int:
         HERE / "network_tube_check.png",
         quick="L = 2 only, 4 seeds, 15 periods; two flow points, 2 seeds",
         runs="run directory (runs/network_tube_check)",
+        workers=True,
     )
     parser.add_argument("--seeds", type=int, default=None, help=f"per ring/tube ensemble ({SEEDS})")
     parser.add_argument(
@@ -362,9 +363,9 @@ def main(argv: list[str] | None = None) -> int:
         "network_tube_check_quick" if args.quick else "network_tube_check"
     )
     start = time.perf_counter()
-    run_rings(lengths, seeds, periods, runs, not args.quiet)
+    run_rings(lengths, seeds, periods, runs, not args.quiet, args.workers)
     wall_rings = time.perf_counter() - start
-    run_flows(points, flow_seeds, flow_periods, runs, not args.quiet)
+    run_flows(points, flow_seeds, flow_periods, runs, not args.quiet, args.workers)
     wall = time.perf_counter() - start
     from simulate import machine
 

@@ -11,7 +11,7 @@ from .scripts import load, run_quick
 @pytest.mark.full(reason="runs a figure script")
 def test_network_scaling_quick(tmp_path):
     out = tmp_path / "scaling.png"
-    data, _ = run_quick("network_scaling", out, "--runs", str(tmp_path / "runs"))
+    data, _ = run_quick("network_scaling", out, "--runs", str(tmp_path / "runs"), "--workers", "1")
     assert data["failed"] == []
     assert [p["size"] for p in data["per_size"]] == [1.5, 2.5]
     assert len(data["networks"]) == 4

@@ -10,7 +10,9 @@ from .scripts import load, run_quick
 @pytest.mark.full(reason="runs a figure script")
 def test_network_tube_check_quick(tmp_path):
     out = tmp_path / "check.png"
-    data, _ = run_quick("network_tube_check", out, "--runs", str(tmp_path / "runs"))
+    data, _ = run_quick(
+        "network_tube_check", out, "--runs", str(tmp_path / "runs"), "--workers", "1"
+    )
     (ring,) = data["rings"]
     assert ring["runs"] == {"ring": 4, "tube": 4}
     assert sum(r["ring"][0] for r in ring["classes"]) == 4
