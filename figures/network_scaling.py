@@ -34,9 +34,11 @@ Command
     networks each, 15 periods) checks the plumbing for the tests.
 
 Runtime
-    One run of 200 periods on one core: 7 s for 45 edges (size 4), 51 s for
-    285 edges (size 10).  The full run's wall time is in the JSON (``wall_s``,
-    per size too) and in ``docs/network_waves.md``.
+    One run of 200 periods on one core: 7 s for 45 edges (side 4), 65 s for
+    340 edges (side 11).  The full run (140 runs) took 4000 s with
+    ``--workers 1`` on one core, shared with other runs for 24 min of it
+    (2026-12-22; the runs' own wall times sum to 3841 s); ``--quick`` 15 s.
+    ``wall_s`` (and per size) in the JSON, ``docs/network_waves.md``.
 """
 
 from __future__ import annotations

@@ -31,7 +31,10 @@ Command
     flow points, 2 seeds) checks the plumbing for the tests.
 
 Runtime
-    One core: see ``wall_s`` in the JSON and ``docs/network_waves.md``.
+    The full run (1360 runs) took 1049 s with ``--workers 1`` on one core
+    shared throughout with another run (2026-12-22; the runs' own wall times sum
+    to 961 s); ``--quick`` 21 s.  ``wall_s`` in the JSON,
+    ``docs/network_waves.md``.
 """
 
 from __future__ import annotations
