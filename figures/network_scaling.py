@@ -290,7 +290,8 @@ def plot(data: dict, out: Path) -> list[Path]:
                 ax.fill_between(L, [p["q25"] for p in c], [p["q75"] for p in c],
                                 color=colour, alpha=0.15)  # fmt: skip
         top = max(x.max() if x.size else 1.0, 4.0)
-        ax.plot([0.3, top], [0.3, top], ":", color="0.5", lw=1, label="wave size = x")
+        line = np.geomspace(0.3, top, 50)  # many points: the x axis is logarithmic
+        ax.plot(line, line, ":", color="0.5", lw=1, label="wave size = x")
         ax.axhline(1.0, color="0.3", lw=0.8)
         ax.set_xscale("log")
         ax.set_xlabel(label)
