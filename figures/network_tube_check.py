@@ -222,6 +222,12 @@ def against_fig3(ring: list) -> dict | None:
             "homogeneity": homogeneity(ring, fig3_classes)}  # fmt: skip
 
 
+def _sample(values: list[float]) -> dict:
+    """A sample of wave sizes as the JSON holds it."""
+    std = float(np.std(values, ddof=1)) if len(values) > 1 else None
+    return {"runs": len(values), "mean": float(np.mean(values)), "std": std, "values": values}
+
+
 def collect_flows(points, runs: Path) -> list[dict]:
     """Each point's wave sizes (the tube's definition) on the path and on the tube."""
     import simulate
@@ -246,18 +252,8 @@ def collect_flows(points, runs: Path) -> list[dict]:
             {
                 "J_net_m3_per_s": jn,
                 "J_osc_m3_per_s": jo,
-                "path": {
-                    "runs": len(path),
-                    "mean": float(np.mean(path)),
-                    "std": float(np.std(path, ddof=1)) if len(path) > 1 else None,
-                    "values": path,
-                },  # fmt: skip
-                "tube": {
-                    "runs": len(tube),
-                    "mean": float(np.mean(tube)),
-                    "std": float(np.std(tube, ddof=1)) if len(tube) > 1 else None,
-                    "values": tube,
-                },  # fmt: skip
+                "path": _sample(path),
+                "tube": _sample(tube),
                 "difference": d,
                 "welch95": [lo, hi],
                 "agrees": bool(lo <= 0.0 <= hi) if np.isfinite(lo) else None,

@@ -178,17 +178,8 @@ def _traced_once(t, X, problem: Problem):
     L = problem.length(t)
     _, q, q_left, _ = _mechanics(problem, Tp, Tf, t, eps, g)
     ct_dev = (v - u) / A  # c/c* - 1
-    F = None
-    chem_left = None
-    if Tf.advects:
-        F = (1.0 + grid.to_faces(ct_dev)) * q
-        if q_left is not None:
-            # inflowing fluid carries the equilibrium concentration; outflow the local one
-            chem_left = jnp.where(q_left > 0, q_left, q_left * (1.0 + grid.at_inflow(ct_dev)))
-    if Tf.dispersivity is not None:
-        Af = grid.to_faces(A)
-        diffusive = Tf.dispersivity(q * q / Af) * Af * grid.grad(ct_dev, L)
-        F = -diffusive if F is None else F - diffusive
+    # inflowing fluid carries the equilibrium concentration; outflow the local one
+    F, chem_left = _transport(grid, Tf, 1.0, ct_dev, A, q, q_left, 1.0, L)
     dX = grid.tendencies(q, Tp.reaction(eps, g), F, L, q_left, chem_left)
     if problem.tracer:
         dX = jnp.concatenate([dX, _tracer(problem, X[2] / A, A, q, q_left, L)[None]])
@@ -201,17 +192,27 @@ def _tracer(problem: Problem, theta, A, q, q_left, L):
     area; inflowing fluid at ``tracer_inflow``): the chemical's transport without
     its reactions (:mod:`stability.tracer`)."""
     grid = problem.grid
-    T = problem.tracer_terms()
-    F, left = None, None
-    if T.advects:
-        F = grid.to_faces(theta) * q
-        if q_left is not None:
-            inflow = q_left * problem.tracer_inflow
-            left = jnp.where(q_left > 0, inflow, q_left * grid.at_inflow(theta))
-    if T.dispersivity is not None:
-        Af = grid.to_faces(A)
-        diffusive = T.dispersivity(q * q / Af) * Af * grid.grad(theta, L)
-        F = -diffusive if F is None else F - diffusive
+    F, left = _transport(grid, problem.tracer_terms(), 0.0, theta, A, q, q_left,
+                         problem.tracer_inflow, L)  # fmt: skip
     if F is None:
         return jnp.zeros_like(theta)
     return grid.tendencies(q, jnp.zeros_like(theta), F, L, q_left, left)[1]
+
+
+def _transport(grid, T, base, dev, A, q, q_left, upstream, L):
+    r"""``(F, F_left)``: the flux of a transported concentration :math:`base + dev`
+    at the faces, :math:`F=c\,q-\mathcal D(q)A\,\partial_zc` (``None`` with neither
+    advection nor dispersion), and at the inflow end, where inflowing fluid brings
+    ``upstream`` and outflowing fluid the local value (``None`` without an inflow).
+    The gradient is taken of ``dev`` alone, so a small deviation keeps its digits.
+    The chemical's (base 1) and the tracer's (base 0) transport."""
+    F, left = None, None
+    if T.advects:
+        F = (base + grid.to_faces(dev)) * q
+        if q_left is not None:
+            left = jnp.where(q_left > 0, q_left * upstream, q_left * (base + grid.at_inflow(dev)))
+    if T.dispersivity is not None:
+        Af = grid.to_faces(A)
+        diffusive = T.dispersivity(q * q / Af) * Af * grid.grad(dev, L)
+        F = -diffusive if F is None else F - diffusive
+    return F, left

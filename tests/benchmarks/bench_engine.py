@@ -105,7 +105,8 @@ def single_run(repeat: int) -> dict:
 def whole_process(repeat: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ)
-        ours = ["simulate", "run", "fig3", "-o", f"{tmp}/ours.npz", "--quiet"]
+        # --force: every repeat writes the same file (a run refuses to replace one)
+        ours = ["simulate", "run", "fig3", "-o", f"{tmp}/ours.npz", "--quiet", "--force"]
         base = [sys.executable, str(HERE / "numpy_baseline.py"), f"{tmp}/base.npz"]
         subprocess.run(ours, check=True, env=env, capture_output=True)  # warm the cache
         walls = {"simulate run fig3": [], "numpy baseline script": []}
