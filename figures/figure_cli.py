@@ -26,12 +26,14 @@ def figure_parser(
     plot_only: str = "redraw from the JSON",
     runs: str | None = None,
     workers: bool = False,
+    scheduler: bool = False,
     seeds: str | None = None,
 ) -> argparse.ArgumentParser:
     """A parser with the options every figure script has: ``-o/--output``,
     ``--quick`` (help ``quick``), ``--plot-only`` and ``--quiet``; with ``runs`` (its
     help) a ``--runs DIR``, with ``workers`` a ``--workers N`` (default: all
-    cores), and with ``seeds`` (its help) a ``--seeds N`` (an integer >= 1, default
+    cores), with ``scheduler`` a ``--scheduler ADDRESS`` (a dask scheduler to run on
+    instead), and with ``seeds`` (its help) a ``--seeds N`` (an integer >= 1, default
     None: the script's own).  The script adds its own.  The description is the
     first line of ``doc``."""
     parser = argparse.ArgumentParser(description=doc.split("\n", 1)[0])
@@ -44,6 +46,14 @@ def figure_parser(
     if workers:
         parser.add_argument(
             "--workers", type=int, default=os.cpu_count() or 1, help="local processes (all cores)"
+        )
+    if scheduler:
+        parser.add_argument(
+            "--scheduler",
+            default=None,
+            metavar="ADDRESS",
+            help="a dask.distributed scheduler's address (tcp://host:8786) to run on "
+            "instead of local processes",
         )
     if seeds is not None:
         parser.add_argument("--seeds", type=positive_int, default=None, help=seeds)

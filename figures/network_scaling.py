@@ -20,7 +20,8 @@ What it shows
     network grows; each network is its own ``network.seed`` (noise seed 0).
 
 Command
-    ``python figures/network_scaling.py [--networks 20] [--sizes 1.5,2,3,4,6,8,11] [--workers W]``
+    ``python figures/network_scaling.py [--networks 20] [--sizes 1.5,2,3,4,6,8,11]
+    [--workers W | --scheduler ADDRESS]``
     runs one sweep per size into ``runs/network_scaling/size-<s>``
     (:func:`simulate.sweep`: resumable, ``--store summary``, so only the index
     is kept), writes ``network_scaling.json`` (every network's wave size,
@@ -109,9 +110,12 @@ def describe(size: float, seed: int, spread: float | None = None) -> dict:
 
 
 def run_sizes(
-    sizes, networks: int, periods: int, runs: Path, progress: bool, spread=None, workers: int = 1
-) -> dict:
-    """One sweep over ``network.seed`` per size; returns the wall time of each."""
+    sizes, networks: int, periods: int, runs: Path, progress: bool, spread=None, workers: int = 1,
+    *, scheduler: str | None = None, store: str = "summary", tracer: bool = False,
+) -> dict:  # fmt: skip
+    """One sweep over ``network.seed`` per size (on ``scheduler``, a dask scheduler's
+    address, if given; each run's file as ``store`` keeps it; with ``tracer``, a
+    tracer from node 0 at the scene's defaults); returns the wall time of each."""
     import simulate
 
     walls = {}
@@ -121,10 +125,11 @@ def run_sizes(
             "physarum",
             {"network.seed": list(range(networks))},
             runs / f"size-{s:g}",
-            overrides=overrides(s, periods, spread),
-            workers=workers,
+            overrides=overrides(s, periods, spread) + (['tracer.node="0"'] if tracer else []),
+            workers=None if scheduler else workers,
+            scheduler=scheduler,
             members=members(s),
-            store="summary",
+            store=store,
             progress=progress,
         )
         walls[f"{s:g}"] = time.perf_counter() - start
@@ -319,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         quick="sizes 1.5 and 2.5, 2 networks, 15 periods",
         runs="run directory (runs/network_scaling)",
         workers=True,
+        scheduler=True,
     )
     parser.add_argument("--networks", type=int, default=None, help=f"per size ({NETWORKS})")
     parser.add_argument("--sizes", default=None, help="comma-separated sides in lambda_lin")
@@ -347,8 +353,9 @@ def main(argv: list[str] | None = None) -> int:
     runs = args.runs or ROOT / "runs" / name
     start = time.perf_counter()
     walls = run_sizes(
-        sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers
-    )
+        sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers,
+        scheduler=args.scheduler,
+    )  # fmt: skip
     wall = time.perf_counter() - start
     from simulate import machine
 

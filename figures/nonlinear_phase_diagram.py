@@ -611,10 +611,10 @@ def main(argv: list[str] | None = None) -> int:
         quick="4 x 4 points, 2 seeds, 10 periods, n = 32: the plumbing, for the tests",
         runs="the map's run directory (default runs/nonlinear_phase_diagram)",
         workers=True,
+        scheduler=True,
     )
     parser.add_argument("--grid", type=positive_int, default=None, help="points per axis (32)")
     parser.add_argument("--seeds", type=positive_int, default=None, help="seeds per point (8)")
-    parser.add_argument("--scheduler", default=None, help="a dask.distributed scheduler's address")
     args = parser.parse_args(argv)
     args.grid = args.grid or (4 if args.quick else 32)
     args.seeds = args.seeds or (2 if args.quick else 8)

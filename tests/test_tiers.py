@@ -87,6 +87,12 @@ FAST: dict[str, list[str]] = {
         + "test_network_theory.py::test_a_network_mode_grows_at_the_theorys_rate_and_frequency[",
         NETWORK + "test_network_grid.py::test_a_ring_of_one_edge_is_the_periodic_tube",
     ],
+    "a network state split over its modes: the basis is the Kirchhoff spectrum's": [
+        NETWORK + "test_network_modes.py::test_the_basis_converges_to_the_kirchhoff_spectrum_and"
+        "_is_orthonormal[",
+        NETWORK + "test_network_modes.py::test_shares_sum_to_one_and_find_the_modes_a_state_is_"
+        "made_of",
+    ],
 }
 
 

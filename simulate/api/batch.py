@@ -256,6 +256,7 @@ def ensemble(
     *,
     overrides: Overrides = None,
     workers: int | None = None,
+    scheduler: str | None = None,
     members: int | None = None,
     store: str = "all",
     progress: bool = False,
@@ -279,6 +280,9 @@ def ensemble(
         takes them (not ``initial.seed``).
     workers
         Local processes (default: all cores; 0: one after another in this process).
+    scheduler
+        The address of a dask scheduler (``"tcp://host:8786"``) to run on
+        instead of local processes (as ``--scheduler``); needs ``dask.distributed``.
     members
         Runs integrated together as one array (default: spread over the workers).
     store
@@ -308,6 +312,7 @@ def ensemble(
             out,
             overrides=override_items(overrides),
             workers=workers,
+            scheduler=scheduler,
             members=members,
             store=store,
             progress=progress,
@@ -323,6 +328,7 @@ def sweep(
     seeds: int | Iterable[int] | None = None,
     overrides: Overrides = None,
     workers: int | None = None,
+    scheduler: str | None = None,
     members: int | None = None,
     store: str = "all",
     progress: bool = False,
@@ -342,7 +348,7 @@ def sweep(
     seeds
         Seeds run at each point (a list, or a number ``N``: ``0, ..., N-1``);
         default the scene's own seed.
-    directory, overrides, workers, members, store, progress
+    directory, overrides, workers, scheduler, members, store, progress
         As for :func:`ensemble`.
 
     Returns
@@ -366,6 +372,7 @@ def sweep(
             seeds=None if seeds is None else _seeds(seeds),
             overrides=override_items(overrides),
             workers=workers,
+            scheduler=scheduler,
             members=members,
             store=store,
             progress=progress,

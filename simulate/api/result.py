@@ -130,6 +130,72 @@ class Result:
         return self.record.node_c
 
     @property
+    def tracer(self) -> np.ndarray | None:
+        """A run with a ``[tracer]``: its concentration at the cells (a tube's nodes),
+        shape ``(n_t, n_z)``, else None."""
+        return self.record.tracer
+
+    @property
+    def node_tracer(self) -> np.ndarray | None:
+        """A network run with a ``[tracer]``: its concentration at the nodes, else None."""
+        return self.record.node_tracer
+
+    def tracer_spreading(self, since: float | None = None) -> dict:
+        """How a network run's tracer spreads from its node: its mean square distance
+        along the network per frame and its effective diffusivity
+        (:func:`simulate.runs.network_analysis.tracer_spreading`, fitted from
+        ``since`` [s], default the first frame).
+
+        Raises
+        ------
+        ValueError
+            If the run is not a network run with a ``[tracer]``.
+        """
+        return self.record.tracer_spreading(since=since)
+
+    def mode_projection(self, periods: float = 10):
+        """A network run's last ``periods`` split over the network's spatial modes.
+
+        The modes are the Laplacian eigenmodes of the run's grid, the shapes of
+        the linear theory's modes on a network of equal radii
+        (:mod:`simulate.runs.network_modes`), each with the tube's growth rate at
+        its wavenumber under the scene's parameters and model.
+
+        Parameters
+        ----------
+        periods
+            The window: the last linear periods of the run (its finite frames).
+
+        Returns
+        -------
+        simulate.runs.network_modes.ModeProjection
+            Each mode's wavenumber, share and growth rate; the dominant mode, its
+            growth rank and the two largest shares' quadrature.
+
+        Raises
+        ------
+        ValueError
+            If the run is not a network run.
+        """
+        from simulate.runs.network_modes import project_onto_modes
+        from simulate.runs.result import last_periods_start
+        from stability.spectrum import eigenvalues
+
+        r, sc = self.record, self.scene
+        if not r.is_network:
+            raise ValueError("mode_projection: the run is not a network run")
+        ok = np.all(np.isfinite(r.eps), axis=1)
+        window = ok & (r.t >= last_periods_start(sc, r.t[ok], periods))
+
+        def growth(k):
+            return eigenvalues(sc.parameters, k, sc.model).real.max(axis=0)
+
+        return project_onto_modes(
+            sc.network, sc.numerics.cells, sc.parameters.a,
+            r.eps[window], r.node_eps[window], r.t[window], growth=growth,
+        )  # fmt: skip
+
+    @property
     def work(self) -> dict:
         """Steps, rejected steps, right-hand-side evaluations, step sizes and wall time."""
         return self.record.work

@@ -34,6 +34,7 @@ bins is not read, so that it cannot alias onto a long one.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -43,6 +44,8 @@ __all__ = [
     "graph_distances",
     "distance_spectrum",
     "network_wave_size",
+    "pattern_reading",
+    "PatternReading",
     "tracer_spreading",
     "tube_frames",
 ]
@@ -147,6 +150,53 @@ def distance_spectrum(
     return np.cos(np.outer(k, at)) @ total
 
 
+@dataclass(frozen=True)
+class PatternReading:
+    """What :func:`network_wave_size` reads a network's frames with, computed once
+    per network: the points kept (thinned), their lengths, distances and the
+    wavenumbers :math:`k_m` (see the module docstring)."""
+
+    keep: np.ndarray
+    weights: np.ndarray
+    D: np.ndarray
+    m: np.ndarray
+    k: np.ndarray
+    largest_distance_m: float
+
+    def wave_size(self, eps: np.ndarray) -> dict:
+        """``wave_size_m`` (None for a uniform state), ``largest_distance_m`` and the
+        spectrum ``k_per_m``, ``power`` of frames ``eps`` ``(n_t, points)`` (cells in
+        edge order, then nodes)."""
+        power = distance_spectrum(eps[:, self.keep], self.weights, self.D, self.k)
+        d_max = self.largest_distance_m
+        out = {"largest_distance_m": d_max, "k_per_m": self.k.tolist(), "power": power.tolist()}
+        if not np.any(power > 0):  # a uniform state
+            return out | {"wave_size_m": None}
+        return out | {"wave_size_m": 2 * d_max / int(self.m[np.argmax(power)])}
+
+
+def pattern_reading(network, cells) -> PatternReading:
+    """The :class:`PatternReading` of a network of ``cells`` per edge."""
+    edge, z, ell = point_positions(network, cells)
+    n_cells = len(edge) - network.n_nodes
+    keep = np.arange(len(edge))
+    ell = ell.copy()
+    step = 1
+    if len(keep) > MAX_POINTS:  # thin the cells evenly, keep every node
+        step = math.ceil(n_cells / (MAX_POINTS - network.n_nodes))
+        keep = np.r_[np.arange(0, n_cells, step), np.arange(n_cells, len(edge))]
+        ell[:n_cells] *= step  # each kept cell stands for ``step``
+    D = graph_distances(network, edge[keep], z[keep])
+    d_max = float(D.max())
+    # the shortest wave read is two points apart on the coarsest edge and two distance
+    # bins long: a shorter one would alias onto a long k (a mesh of 11 lambda_lin,
+    # thinned, read a wave of 1.1 lambda_lin as 0.042)
+    spacing = step * float(np.max(np.asarray(network.lengths_m) / np.asarray(cells)))
+    resolution = max(spacing, 2 * d_max / BINS)
+    m = np.arange(1, max(2, int(d_max / resolution) + 1))
+    return PatternReading(keep, ell[keep], D, m, math.pi * m / d_max, d_max)
+
+
 def network_wave_size(network, cells, eps_cells, eps_nodes, t=None) -> dict:
     """The size of the pattern of network frames (the window's) on the graph.
 
@@ -165,34 +215,12 @@ def network_wave_size(network, cells, eps_cells, eps_nodes, t=None) -> dict:
         ``wave_size_m`` (None for a uniform state), ``largest_distance_m``, and
         the spectrum ``k_per_m``, ``power``.
     """
-    edge, z, ell = point_positions(network, cells)
     eps = np.concatenate([eps_cells, eps_nodes], axis=1)
-    n_cells = eps_cells.shape[1]
-    keep = np.arange(len(edge))
-    ell = ell.copy()
-    step = 1
-    if len(keep) > MAX_POINTS:  # thin the cells evenly, keep every node
-        step = math.ceil(n_cells / (MAX_POINTS - network.n_nodes))
-        keep = np.r_[np.arange(0, n_cells, step), np.arange(n_cells, len(edge))]
-        ell[:n_cells] *= step  # each kept cell stands for ``step``
-    D = graph_distances(network, edge[keep], z[keep])
-    d_max = float(D.max())
-    # the shortest wave read is two points apart on the coarsest edge and two distance
-    # bins long: a shorter one would alias onto a long k (a mesh of 11 lambda_lin,
-    # thinned, read a wave of 1.1 lambda_lin as 0.042)
-    spacing = step * float(np.max(np.asarray(network.lengths_m) / np.asarray(cells)))
-    resolution = max(spacing, 2 * d_max / BINS)
-    m = np.arange(1, max(2, int(d_max / resolution) + 1))
-    k = math.pi * m / d_max
-    power = distance_spectrum(eps[:, keep], ell[keep], D, k)
-    out = {"largest_distance_m": d_max, "k_per_m": k.tolist(), "power": power.tolist()}
-    if not np.any(power > 0):  # a uniform state
-        return out | {"wave_size_m": None}
-    return out | {"wave_size_m": 2 * d_max / int(m[np.argmax(power)])}
+    return pattern_reading(network, cells).wave_size(eps)
 
 
 def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_nodes,
-                     eps_cells, eps_nodes, t) -> dict:  # fmt: skip
+                     eps_cells, eps_nodes, t, *, since: float | None = None) -> dict:  # fmt: skip
     r"""How a tracer spreads over a network from its start node.
 
     The tracer's amount at each point, :math:`m_p=w_p(1+\epsilon_p)^2\theta_p` (its
@@ -203,7 +231,10 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
     even spread, :math:`\sigma^2_\infty=\sum_pw_pd_p^2/\sum_pw_p`.  ``D_eff`` is
     the slope over the times where :math:`\sigma^2` has grown by less than half of
     :math:`\sigma^2_\infty-\sigma^2(0)` (a least-squares line through them),
-    ``t_half_s`` the first time it has grown by half.
+    ``t_half_s`` the first time it has grown by half.  With ``since`` [s], the
+    line is fitted only through the frames at and after that time (still those
+    grown by less than half): the spreading of a developed flow, where the first
+    frames hold the tracer's start in a tube at rest.
 
     Returns
     -------
@@ -228,10 +259,10 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
     half = np.flatnonzero(~early)
     out = {"sigma2_m2": sigma2.tolist(), "sigma2_even_m2": even,
            "t_half_s": float(t[half[0]]) if half.size else None}  # fmt: skip
-    fit = np.flatnonzero(early)
+    fit = np.flatnonzero(early & (t >= (t[0] if since is None else since)))
     if fit.size < 3:
         return out | {"D_eff_m2_per_s": None}
-    slope = np.polyfit(t[fit] - t[0], sigma2[fit], 1)[0]
+    slope = np.polyfit(t[fit] - t[fit[0]], sigma2[fit], 1)[0]
     return out | {"D_eff_m2_per_s": float(slope / 2)}
 
 

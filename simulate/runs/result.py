@@ -17,7 +17,12 @@ from simulate.runs.analysis import (
     flow_stats,
     wave_size,
 )
-from simulate.runs.network_analysis import network_wave_size, point_volumes, tube_frames
+from simulate.runs.network_analysis import (
+    network_wave_size,
+    point_volumes,
+    tracer_spreading,
+    tube_frames,
+)
 
 __all__ = ["RunResult", "SUMMARY_PERIODS", "run_period", "last_periods_start"]
 
@@ -107,6 +112,8 @@ class RunResult:
             )
             size = pattern["wave_size_m"]
             network = {"largest_distance_m": pattern["largest_distance_m"]}
+            if self.tracer is not None:
+                network |= self._tracer_summary(sl, n_ok)
             drift = self._network_volume_drift(n_ok)
         else:
             periodic = sc.tube.boundary == "periodic"
@@ -140,6 +147,33 @@ class RunResult:
             "work": self.work,
         }
         return out
+
+    def tracer_spreading(self, since: float | None = None, stop: int | None = None) -> dict:
+        """A network tracer's spreading from its node over the frames before ``stop``
+        (:func:`~simulate.runs.network_analysis.tracer_spreading`; ``since`` [s]
+        starts its fit)."""
+        sc = self.scene
+        if not self.is_network or self.tracer is None:
+            raise ValueError("tracer_spreading: the run is not a network run with a [tracer]")
+        sl = slice(0, stop)
+        return tracer_spreading(
+            sc.network, sc.numerics.cells, sc.parameters.a, sc.tracer.node,
+            self.tracer[sl], self.node_tracer[sl], self.eps[sl], self.node_eps[sl], self.t[sl],
+            since=since,
+        )  # fmt: skip
+
+    def _tracer_summary(self, sl: slice, n_ok: int) -> dict:
+        """The tracer's effective diffusivity over the summary's window (its frames
+        ``sl``), alone and over the tracer's own D, and how far it has spread by
+        the window's end (0 at its start, 1 evenly over the network)."""
+        spread = self.tracer_spreading(since=float(self.t[sl.start]), stop=n_ok)
+        s2 = spread["sigma2_m2"]
+        D_eff = spread["D_eff_m2_per_s"]
+        return {
+            "tracer_D_eff_m2_per_s": D_eff,
+            "tracer_D_eff_over_D": None if D_eff is None else D_eff / self.scene.tracer.D,
+            "tracer_spread": (s2[-1] - s2[0]) / (spread["sigma2_even_m2"] - s2[0]),
+        }
 
     def _network_volume_drift(self, n_ok: int) -> float:
         """The relative change of a network's volume from the first frame to frame

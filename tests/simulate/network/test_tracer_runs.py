@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import simulate
-from simulate.runs.network_analysis import point_volumes, tracer_spreading
+from simulate.runs.network_analysis import point_volumes
 from simulate.scenes.reading import SceneError, load_scene
 
 pytestmark = pytest.mark.full(reason="tracer runs on networks of their own shapes")
@@ -39,12 +39,6 @@ periods = 60
 """
 
 
-def spreading(r):
-    rec, sc = r.record, r.scene
-    return tracer_spreading(sc.network, sc.numerics.cells, sc.parameters.a, sc.tracer.node,
-                            rec.tracer, rec.node_tracer, rec.eps, rec.node_eps, rec.t)  # fmt: skip
-
-
 def amount(r):
     rec, sc = r.record, r.scene
     w_c, w_n = point_volumes(sc.network, sc.numerics.cells, sc.parameters.a)
@@ -58,10 +52,14 @@ def test_at_rest_a_tracer_spreads_by_diffusion(tmp_path):
     path.write_text(PATH)
     r = simulate.run(path)
     assert np.abs(r.record.eps).max() == 0.0  # the uniform state, exactly
-    out = spreading(r)
+    out = r.tracer_spreading()
     # sigma^2 = w^2 + 2 D t from the sealed end (an image keeps it), the fit's error
     # the discretisation's: a bump of 0.1 lambda_lin on 64 cells per lambda_lin
     assert out["D_eff_m2_per_s"] == pytest.approx(1e-9, rel=0.02)
+    # fitted from a later time: still D (diffusion has no transient), on fewer frames
+    later = r.tracer_spreading(since=500.0)
+    assert later["D_eff_m2_per_s"] == pytest.approx(1e-9, rel=0.02)
+    assert later["sigma2_m2"] == out["sigma2_m2"]
     assert np.abs(amount(r) / amount(r)[0] - 1).max() < 1e-12
 
 
@@ -69,10 +67,20 @@ def test_the_contractions_flow_spreads_a_tracer_faster_than_diffusion(tmp_path):
     path = tmp_path / "ring.toml"
     path.write_text(RING)
     r = simulate.run(path)
-    out = spreading(r)
+    out = r.tracer_spreading()
     # measured 3.3 D on this ring (seed 0): advection by the oscillating flow and Taylor
     # dispersion; the bound leaves room for another seed's pattern
     assert out["D_eff_m2_per_s"] > 1.5e-10
+    # the summary's: the fit over its window, the last ten periods.  Still faster than
+    # diffusion (1.7 D measured), though slower than over the whole run: the tracer has
+    # spread over a quarter of the ring's even spread by then, and sigma^2 bends
+    # towards it (a small network's late rate reads low; tracer_spread says how far)
+    summary = r.summary
+    window = r.tracer_spreading(since=r.t[-1] - 10 * r.scene.period_s * (1 + 1e-9))
+    assert summary["tracer_D_eff_m2_per_s"] == pytest.approx(window["D_eff_m2_per_s"], rel=1e-9)
+    assert summary["tracer_D_eff_over_D"] == pytest.approx(window["D_eff_m2_per_s"] / 1e-10)
+    assert summary["tracer_D_eff_over_D"] > 1.3
+    assert 0.1 < summary["tracer_spread"] < 0.5
     assert np.abs(amount(r) / amount(r)[0] - 1).max() < 1e-12
     saved = simulate.load_result(r.save(tmp_path / "ring.npz"))
     np.testing.assert_array_equal(saved.record.node_tracer, r.record.node_tracer)
@@ -86,6 +94,8 @@ def test_a_tube_carries_a_tracer_too(tmp_path):
     volume = (1 + rec.eps) ** 2  # a periodic tube: every node owns a whole cell
     total = (volume * rec.tracer).sum(axis=1)
     assert np.abs(total / total[0] - 1).max() < 1e-12
+    with pytest.raises(ValueError, match="not a network run with a \\[tracer\\]"):
+        r.tracer_spreading()
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,5 @@
-"""The intervals that compare two ensembles: Newcombe's share difference, Welch's mean difference."""
+"""The intervals that compare two ensembles: Newcombe's share difference, Welch's mean
+difference."""
 
 from __future__ import annotations
 

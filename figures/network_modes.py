@@ -1,0 +1,364 @@
+r"""Which modes win on a network, and how well its flow spreads a tracer.
+
+What it shows
+    Random Physarum-like networks (the shipped scene ``physarum``: the seeded
+    ``random`` generator at the shipped density of points, 64 cells per
+    λ_lin, noise 0.01, 200 linear periods) of five sizes, each run carrying a
+    passive tracer from node 0 (the scene's defaults: the chemical's
+    diffusivity D, a Gaussian of 0.25 λ_lin).
+
+    ``network_modes.png`` (which modes win): each saturated state (the last ten
+    periods) split over the network's spatial modes, the Laplacian eigenmodes
+    of its grid (:meth:`simulate.Result.mode_projection`; on a network of equal
+    radii these are the linear modes' shapes, each growing at the tube's
+    :math:`s_+(k_j)`).  Left: the mean share per band of :math:`k/k_{max}`
+    (:math:`k_{max}=2\pi/\lambda_{lin}`) at each size; right: the share of the
+    large-scale modes (wavelength over 2 λ_lin) and of the band around the
+    fastest-growing mode (wavelength 0.75-1.33 λ_lin) per network, against the
+    network's diameter.
+
+    ``network_transport.png`` (transport): the tracer's effective diffusivity
+    over the last ten periods over its own D (:meth:`simulate.Result.tracer_spreading`,
+    the run summary's ``tracer_D_eff_over_D``) against the network's diameter
+    over its pattern size (left), and against the quadrature of the two
+    dominant modes (right: 1 when they are a quarter period apart).
+
+Command
+    ``python figures/network_modes.py [--networks 20] [--sizes 1.5,2,3,4,6]
+    [--radius-spread S] [--workers W | --scheduler ADDRESS]`` runs one sweep per
+    size into ``runs/network_modes/size-<s>`` (:func:`simulate.sweep`,
+    resumable, each run's file keeping its last ten periods), projects every
+    run, writes ``network_modes.json`` and draws both figures beside this
+    script.  ``--radius-spread 0`` runs networks of equal radii (where the modes
+    are exact; into ``runs/network_modes_spread0``; give ``-o`` another name).
+    The transport figure is named after ``-o``: ``network_modes_equal_radii.png``
+    draws ``network_transport_equal_radii.png``.  ``--plot-only`` redraws from
+    the JSON; ``--quick`` (sizes 1.5 and 2.5, two
+    networks each, 15 periods) checks the plumbing for the tests.
+
+Runtime
+    See ``docs/network_waves.md`` and the README's figure table (``wall_s`` in
+    the JSON).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
+from network_scaling import describe, median_interval, run_sizes  # noqa: E402
+
+#: Sides of the square (λ_lin) of the full run.
+SIZES = (1.5, 2.0, 3.0, 4.0, 6.0)
+NETWORKS = 20
+PERIODS = 200
+#: Bands of k / k_max the share spectrum is drawn in.
+K_BANDS = np.round(np.arange(0.0, 3.01, 0.1), 10)
+#: k / k_max below which a mode is large-scale (wavelength over 2 λ_lin), and the
+#: band around the fastest-growing mode (wavelength 0.75-1.33 λ_lin).
+LARGE_SCALE = 0.5
+FASTEST_BAND = (0.75, 4 / 3)
+
+
+def network_row(result, entry, lam: float) -> dict:
+    """One run's numbers: its pattern, its modes' shares, its tracer's spreading."""
+    s = entry["summary"]
+    P = result.mode_projection()
+    k_max = 2 * math.pi / lam
+    x = P.k_per_m / k_max
+    band = np.clip(np.digitize(x, K_BANDS) - 1, 0, len(K_BANDS) - 1)
+    growth = P.growth_per_s
+    return {
+        "wave_size_over_lambda_lin": s["wave_size_m"] / lam,
+        "diameter_over_lambda_lin": s["largest_distance_m"] / lam,
+        "diameter_over_wave_size": s["largest_distance_m"] / s["wave_size_m"],
+        "period_s": s["period_s"],
+        "max_abs_eps": s["max_abs_eps"],
+        "dominant_k_over_k_max": float(x[P.dominant]),
+        "dominant_growth_over_fastest": float(growth[P.dominant] / growth.max()),
+        "dominant_growth_rank": P.growth_rank,
+        "modes": len(x),
+        "dominant_share": float(P.shares[P.dominant]),
+        "large_scale_share": P.share_between(0.0, LARGE_SCALE * k_max),
+        "fastest_band_share": P.share_between(FASTEST_BAND[0] * k_max, FASTEST_BAND[1] * k_max),
+        "short_share": P.share_between(FASTEST_BAND[1] * k_max),
+        "share_mean_k_over_k_max": float(P.shares @ x),
+        "band_shares": np.bincount(band, P.shares, len(K_BANDS)).tolist(),
+        "quadrature": P.quadrature,
+        "tracer_D_eff_over_D": s.get("tracer_D_eff_over_D"),
+        "tracer_spread": s.get("tracer_spread"),
+        "wall_s": entry.get("wall_s"),
+    }
+
+
+def collect(sizes, runs: Path, spread: float | None, progress: bool) -> dict:
+    """Every network's row, and the statistics per size and over all networks."""
+    import simulate
+    from simulate.runs.analysis import wilson_interval
+
+    lam = simulate.load_scene("physarum").lambda_lin_m
+    rows, failed, per_size = [], [], []
+    for size in sizes:
+        directory = runs / f"size-{size:g}"
+        if not (directory / "index.json").is_file():
+            continue
+        batch = simulate.load_runs(directory)
+        here = []
+        for i, e in enumerate(batch.entries):
+            seed = int(e["values"]["network.seed"])
+            if e["status"] != "ok" or (e.get("summary") or {}).get("wave_size_m") is None:
+                failed.append({"size": size, "network_seed": seed, "message": e.get("message", "")})
+                continue
+            row = {"size": size, "network_seed": seed, "noise_seed": e["seed"]}
+            here.append(row | network_row(batch[i], e, lam) | describe(size, seed, spread))
+        if progress:
+            print(f"size {size:g}: {len(here)} networks projected", flush=True)
+        rows += here
+        if not here:
+            continue
+
+        def col(key, rows=here):  # a run whose tracer could not be fitted: left out
+            return np.array([r[key] for r in rows if r[key] is not None], float)
+
+        fastest = int(np.sum(col("dominant_growth_rank") == 0))
+        large_dominant = int(np.sum(col("dominant_k_over_k_max") < LARGE_SCALE))
+        per_size.append(
+            {
+                "size": size,
+                "networks": len(here),
+                "runs_wall_s": float(sum(r["wall_s"] or 0.0 for r in here)),
+                "diameter_median": float(np.median(col("diameter_over_lambda_lin"))),
+                "band_shares_mean": np.mean([r["band_shares"] for r in here], axis=0).tolist(),
+                **{
+                    f"{key}_median": float(np.median(col(key)))
+                    for key in (
+                        "large_scale_share",
+                        "fastest_band_share",
+                        "short_share",
+                        "dominant_k_over_k_max",
+                        "share_mean_k_over_k_max",
+                        "dominant_share",
+                        "quadrature",
+                        "tracer_D_eff_over_D",
+                    )
+                },  # fmt: skip
+                "tracer_D_eff_over_D_ci95": median_interval(col("tracer_D_eff_over_D")),
+                "large_scale_share_ci95": median_interval(col("large_scale_share")),
+                "fastest_band_share_ci95": median_interval(col("fastest_band_share")),
+                "dominant_is_fastest": {
+                    "count": fastest,
+                    "wilson95": list(wilson_interval(fastest, len(here))),
+                },  # fmt: skip
+                "dominant_is_large_scale": {
+                    "count": large_dominant,
+                    "wilson95": list(wilson_interval(large_dominant, len(here))),
+                },  # fmt: skip
+            }
+        )
+    return {"networks": rows, "per_size": per_size, "failed": failed,
+            "correlations": correlations(rows)}  # fmt: skip
+
+
+def correlations(rows: list[dict]) -> dict:
+    """Spearman's rank correlations of the tracer's enhancement with the network's
+    size, its size over the pattern's, and the quadrature: over all networks and
+    within each size (where the networks' sizes differ little)."""
+    from scipy.stats import spearmanr
+
+    def one(rs, key):
+        rs = [r for r in rs if r["tracer_D_eff_over_D"] is not None]
+        y = [r["tracer_D_eff_over_D"] for r in rs]
+        x = [r[key] for r in rs]
+        if len(rs) < 3 or len(set(x)) < 2 or len(set(y)) < 2:
+            return None
+        res = spearmanr(x, y)
+        return {"rho": float(res.statistic), "p": float(res.pvalue), "n": len(rs)}
+
+    keys = ("diameter_over_lambda_lin", "diameter_over_wave_size", "wave_size_over_lambda_lin",
+            "quadrature", "fastest_band_share")  # fmt: skip
+    sizes = sorted({r["size"] for r in rows})
+    return {
+        "all": {key: one(rows, key) for key in keys},
+        "within_size": {
+            f"{s:g}": {key: one([r for r in rows if r["size"] == s], key) for key in keys}
+            for s in sizes
+        },
+    }
+
+
+def transport_path(out: Path) -> Path:
+    """The transport figure beside ``out``: ``network_modes*.png`` ->
+    ``network_transport*.png``, any other name ``<name>_transport.png``."""
+    stem = out.stem
+    stem = (
+        stem.replace("network_modes", "network_transport", 1)
+        if "network_modes" in stem
+        else (f"{stem}_transport")
+    )
+    return out.with_name(f"{stem}.png")
+
+
+def plot(data: dict, out: Path) -> list[Path]:
+    """Both figures: the modes' shares, and the tracer's spreading."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stability.figure_io import save_png_and_pdf
+
+    p = data["protocol"]
+    title = (f"random Physarum-like networks (radius spread {p['radius_spread']:g}), "
+             f"{p['networks']} per size, {p['periods']} periods, noise 0.01")  # fmt: skip
+    rows, per_size = data["networks"], data["per_size"]
+    paths = []
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
+    centres = np.asarray(p["k_bands"]) + 0.05
+    for j, ps in enumerate(per_size):
+        axes[0].plot(
+            centres,
+            ps["band_shares_mean"],
+            "o-",
+            ms=3,
+            color=f"C{j}",
+            label=f"side {ps['size']:g} λ_lin (diameter ~{ps['diameter_median']:.0f})",
+        )
+    axes[0].axvspan(*FASTEST_BAND, color="0.85", zorder=0, label="wavelength 0.75-1.33 λ_lin")
+    axes[0].axvline(LARGE_SCALE, color="0.4", ls=":", lw=1, label="wavelength 2 λ_lin")
+    axes[0].set_xlabel("mode wavenumber k / k_max  (k_max = 2π / λ_lin)")
+    axes[0].set_ylabel("mean share of the saturated state per band of 0.1")
+    axes[0].legend(fontsize=7)
+    d = np.array([r["diameter_over_lambda_lin"] for r in rows])
+    for key, colour, label in (
+        ("fastest_band_share", "C3", "modes of wavelength 0.75-1.33 λ_lin (fastest-growing)"),
+        ("large_scale_share", "C0", "large-scale modes (wavelength > 2 λ_lin)"),
+    ):
+        axes[1].plot(d, [r[key] for r in rows], "o", ms=3.5, alpha=0.6, color=colour, label=label)
+    axes[1].set_xscale("log")
+    axes[1].set_ylim(0, 1)
+    axes[1].set_xlabel("network diameter (largest shortest path) / λ_lin")
+    axes[1].set_ylabel("share of the saturated state")
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"Which modes win: {title}", fontsize=10)
+    paths += save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
+    sizes = sorted({r["size"] for r in rows})
+    for j, s in enumerate(sizes):
+        here = [r for r in rows if r["size"] == s and r["tracer_D_eff_over_D"] is not None]
+        y = [r["tracer_D_eff_over_D"] for r in here]
+        axes[0].plot([r["diameter_over_wave_size"] for r in here], y, "o", ms=3.5, alpha=0.7,
+                     color=f"C{j}", label=f"side {s:g} λ_lin")  # fmt: skip
+        axes[1].plot([r["quadrature"] for r in here], y, "o", ms=3.5, alpha=0.7, color=f"C{j}")
+    for ax in axes:
+        ax.axhline(1.0, color="0.4", lw=0.8)
+        ax.set_ylabel("tracer D_eff / D (last 10 periods)")
+    axes[0].axvline(1.0, color="0.4", ls=":", lw=1)
+    axes[0].set_xscale("log")
+    axes[0].set_xlabel("network diameter / its pattern size (1: the wave spans the network)")
+    axes[0].legend(fontsize=7)
+    axes[1].set_xlabel("quadrature |sin Δ| of the two dominant modes (1: a quarter period apart)")
+    axes[1].set_xlim(0, 1)
+    fig.suptitle(f"Transport: {title}", fontsize=10)
+    paths += save_png_and_pdf(fig, transport_path(out), dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the sweeps (unless ``--plot-only``), project, write the JSON, draw."""
+    parser = figure_parser(
+        __doc__,
+        HERE / "network_modes.png",
+        quick="sizes 1.5 and 2.5, 2 networks, 15 periods",
+        runs="run directory (runs/network_modes)",
+        workers=True,
+        scheduler=True,
+    )
+    parser.add_argument("--networks", type=int, default=None, help=f"per size ({NETWORKS})")
+    parser.add_argument("--sizes", default=None, help="comma-separated sides in lambda_lin")
+    parser.add_argument("--periods", type=int, default=None, help=f"per run ({PERIODS})")
+    parser.add_argument(
+        "--radius-spread", type=float, default=None, help="network.radius_spread (the scene's 0.25)"
+    )
+    args = parser.parse_args(argv)
+    if args.plot_only:
+        data = require_data(data_path(args.output))
+        print(f"wrote {', '.join(map(str, plot(data, args.output)))}")
+        return 0
+    try:
+        sizes = (
+            [float(s) for s in args.sizes.split(",")]
+            if args.sizes
+            else ([1.5, 2.5] if args.quick else list(SIZES))
+        )
+    except ValueError:
+        parser.error(f"--sizes: expected numbers separated by commas, got {args.sizes!r}")
+    networks = args.networks or (2 if args.quick else NETWORKS)
+    periods = args.periods or (15 if args.quick else PERIODS)
+    name = "network_modes_quick" if args.quick else "network_modes"
+    if args.radius_spread is not None:
+        name += f"_spread{args.radius_spread:g}"
+    runs = args.runs or ROOT / "runs" / name
+    start = time.perf_counter()
+    walls = run_sizes(
+        sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers,
+        scheduler=args.scheduler, store="last:10", tracer=True,
+    )  # fmt: skip
+    runs_wall = time.perf_counter() - start
+    collected = collect(sizes, runs, args.radius_spread, not args.quiet)
+    wall = time.perf_counter() - start
+    from simulate import machine
+
+    data = {
+        "figure": "Which modes win, and transport, on random Physarum-like networks",
+        "protocol": {
+            "scene": "physarum",
+            "sizes": sizes,
+            "networks": networks,
+            "noise_seed": 0,
+            "periods": periods,
+            "radius_spread": 0.25 if args.radius_spread is None else args.radius_spread,
+            "tracer": "node 0, the scene's defaults (D = the chemical's, width 0.25 lambda_lin)",
+            "window": "the last 10 periods",
+            "k_bands": K_BANDS.tolist(),
+            "large_scale_below_k_over_k_max": LARGE_SCALE,
+            "fastest_band_k_over_k_max": list(FASTEST_BAND),
+        },
+        "runs_dir": str(runs),
+        "wall_s": wall,
+        "runs_wall_s": runs_wall,
+        "projection_wall_s": wall - runs_wall,
+        "wall_s_per_size": walls,
+        "machine": machine(),
+    } | collected
+    path = write_data(data_path(args.output), data)
+    paths = plot(data, args.output)
+    for p in data["per_size"]:
+        print(
+            f"size {p['size']:4g}: diameter {p['diameter_median']:5.1f}; shares: fastest band "
+            f"{p['fastest_band_share_median']:.2f}, large-scale {p['large_scale_share_median']:.3f}"
+            f"; dominant k/k_max {p['dominant_k_over_k_max_median']:.2f}; tracer D_eff/D "
+            f"{p['tracer_D_eff_over_D_median']:.2f} {p['tracer_D_eff_over_D_ci95']} "
+            f"(n = {p['networks']})"
+        )
+    print(f"wrote {', '.join(map(str, paths))} and {path}; {wall:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
