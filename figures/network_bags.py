@@ -23,8 +23,10 @@ Command
     seeds, 10 periods, one length) checks the plumbing for the tests.
 
 Runtime
-    Full (5 ends x 3 lengths x 20 seeds, 200 periods): ``wall_s`` in the JSON and
-    docs/network_waves.md.
+    Full (5 ends x 3 lengths x 20 seeds, 200 periods): 338 s for the first four
+    ends with ``--workers 1`` on one core while the other was busy, then 49 s for
+    the fifth on two quiet cores (2026-12-22; docs/network_waves.md).  The JSON's
+    ``wall_s`` is the last command's only: a resumed run counts what it ran.
 """
 
 from __future__ import annotations

@@ -20,8 +20,11 @@ What it shows
     ``network_transport.png`` (transport): the tracer's effective diffusivity
     over the last ten periods over its own D (:meth:`simulate.Result.tracer_spreading`,
     the run summary's ``tracer_D_eff_over_D``) against the network's diameter
-    over its pattern size (left), and against the quadrature of the two
-    dominant modes (right: 1 when they are a quarter period apart).
+    over its pattern size (left); the flow's Taylor dispersivity over D, its
+    mean over the network and the last ten periods
+    (:func:`simulate.runs.network_analysis.taylor_enhancement`; middle); the
+    tracer's D_eff / D against the quadrature of the two dominant modes (right:
+    1 when they are a quarter period apart).
 
 Command
     ``python figures/network_modes.py [--networks 20] [--sizes 1.5,2,3,4,6]
@@ -64,7 +67,7 @@ from network_scaling import describe, median_interval, run_sizes  # noqa: E402
 SIZES = (1.5, 2.0, 3.0, 4.0, 6.0)
 NETWORKS = 20
 PERIODS = 200
-#: Bands of k / k_max the share spectrum is drawn in.
+#: Bands of k / k_max the share spectrum is drawn in (their left ends; 0 to 3.1).
 K_BANDS = np.round(np.arange(0.0, 3.01, 0.1), 10)
 #: k / k_max below which a mode is large-scale (wavelength over 2 λ_lin), and the
 #: band around the fastest-growing mode (wavelength 0.75-1.33 λ_lin).
@@ -74,12 +77,20 @@ FASTEST_BAND = (0.75, 4 / 3)
 
 def network_row(result, entry, lam: float) -> dict:
     """One run's numbers: its pattern, its modes' shares, its tracer's spreading."""
+    from simulate.runs.network_analysis import taylor_enhancement
+
     s = entry["summary"]
     P = result.mode_projection()
     k_max = 2 * math.pi / lam
     x = P.k_per_m / k_max
-    band = np.clip(np.digitize(x, K_BANDS) - 1, 0, len(K_BANDS) - 1)
+    inside = x < K_BANDS[-1] + 0.1  # the bands' end; beyond it, "beyond_share"
+    band = np.digitize(x[inside], K_BANDS) - 1
     growth = P.growth_per_s
+    rec, sc = result.record, result.scene
+    flowing = np.all(np.isfinite(rec.Q), axis=1)  # the frames that keep the flux
+    taylor = taylor_enhancement(
+        sc.network, sc.numerics.cells, sc.tracer.D, rec.eps[flowing], rec.Q[flowing]
+    )
     return {
         "wave_size_over_lambda_lin": s["wave_size_m"] / lam,
         "diameter_over_lambda_lin": s["largest_distance_m"] / lam,
@@ -95,10 +106,12 @@ def network_row(result, entry, lam: float) -> dict:
         "fastest_band_share": P.share_between(FASTEST_BAND[0] * k_max, FASTEST_BAND[1] * k_max),
         "short_share": P.share_between(FASTEST_BAND[1] * k_max),
         "share_mean_k_over_k_max": float(P.shares @ x),
-        "band_shares": np.bincount(band, P.shares, len(K_BANDS)).tolist(),
+        "band_shares": np.bincount(band, P.shares[inside], len(K_BANDS)).tolist(),
+        "beyond_share": float(P.shares[~inside].sum()),
         "quadrature": P.quadrature,
         "tracer_D_eff_over_D": s.get("tracer_D_eff_over_D"),
         "tracer_spread": s.get("tracer_spread"),
+        "taylor_over_D": taylor,
         "wall_s": entry.get("wall_s"),
     }
 
@@ -172,14 +185,14 @@ def collect(sizes, runs: Path, spread: float | None, progress: bool) -> dict:
 
 
 def correlations(rows: list[dict]) -> dict:
-    """Spearman's rank correlations of the tracer's enhancement with the network's
-    size, its size over the pattern's, and the quadrature: over all networks and
-    within each size (where the networks' sizes differ little)."""
+    """Spearman's rank correlations of the tracer's enhancement and the flow's Taylor
+    enhancement with the network's size, its size over the pattern's and the
+    quadrature: over all networks and within each size."""
     from scipy.stats import spearmanr
 
-    def one(rs, key):
-        rs = [r for r in rs if r["tracer_D_eff_over_D"] is not None]
-        y = [r["tracer_D_eff_over_D"] for r in rs]
+    def one(rs, y_key, key):
+        rs = [r for r in rs if r[y_key] is not None]
+        y = [r[y_key] for r in rs]
         x = [r[key] for r in rs]
         if len(rs) < 3 or len(set(x)) < 2 or len(set(y)) < 2:
             return None
@@ -189,13 +202,18 @@ def correlations(rows: list[dict]) -> dict:
     keys = ("diameter_over_lambda_lin", "diameter_over_wave_size", "wave_size_over_lambda_lin",
             "quadrature", "fastest_band_share")  # fmt: skip
     sizes = sorted({r["size"] for r in rows})
-    return {
-        "all": {key: one(rows, key) for key in keys},
-        "within_size": {
-            f"{s:g}": {key: one([r for r in rows if r["size"] == s], key) for key in keys}
-            for s in sizes
-        },
-    }
+    out = {}
+    for y_key in ("tracer_D_eff_over_D", "taylor_over_D"):
+        out[y_key] = {
+            "all": {key: one(rows, y_key, key) for key in keys},
+            "within_size": {
+                f"{s:g}": {
+                    key: one([r for r in rows if r["size"] == s], y_key, key) for key in keys
+                }  # fmt: skip
+                for s in sizes
+            },
+        }
+    return out
 
 
 def transport_path(out: Path) -> Path:
@@ -208,6 +226,14 @@ def transport_path(out: Path) -> Path:
         else (f"{stem}_transport")
     )
     return out.with_name(f"{stem}.png")
+
+
+def plain_log_ticks(ax) -> None:
+    """Tick labels of a logarithmic axis as plain numbers (2, 3, 5), not 2 x 10^0."""
+    from matplotlib.ticker import FormatStrFormatter
+
+    ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_formatter(FormatStrFormatter("%g"))
 
 
 def plot(data: dict, out: Path) -> list[Path]:
@@ -248,6 +274,7 @@ def plot(data: dict, out: Path) -> list[Path]:
     ):
         axes[1].plot(d, [r[key] for r in rows], "o", ms=3.5, alpha=0.6, color=colour, label=label)
     axes[1].set_xscale("log")
+    plain_log_ticks(axes[1])
     axes[1].set_ylim(0, 1)
     axes[1].set_xlabel("network diameter (largest shortest path) / λ_lin")
     axes[1].set_ylabel("share of the saturated state")
@@ -256,23 +283,29 @@ def plot(data: dict, out: Path) -> list[Path]:
     paths += save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
     sizes = sorted({r["size"] for r in rows})
     for j, s in enumerate(sizes):
         here = [r for r in rows if r["size"] == s and r["tracer_D_eff_over_D"] is not None]
+        ratio = [r["diameter_over_wave_size"] for r in here]
         y = [r["tracer_D_eff_over_D"] for r in here]
-        axes[0].plot([r["diameter_over_wave_size"] for r in here], y, "o", ms=3.5, alpha=0.7,
-                     color=f"C{j}", label=f"side {s:g} λ_lin")  # fmt: skip
-        axes[1].plot([r["quadrature"] for r in here], y, "o", ms=3.5, alpha=0.7, color=f"C{j}")
-    for ax in axes:
-        ax.axhline(1.0, color="0.4", lw=0.8)
-        ax.set_ylabel("tracer D_eff / D (last 10 periods)")
-    axes[0].axvline(1.0, color="0.4", ls=":", lw=1)
-    axes[0].set_xscale("log")
-    axes[0].set_xlabel("network diameter / its pattern size (1: the wave spans the network)")
+        style = {"ms": 3.5, "alpha": 0.7, "color": f"C{j}"}
+        axes[0].plot(ratio, y, "o", label=f"side {s:g} λ_lin", **style)
+        axes[1].plot(ratio, [r["taylor_over_D"] for r in here], "o", **style)
+        axes[2].plot([r["quadrature"] for r in here], y, "o", **style)
+    for ax in axes[:2]:
+        ax.axvline(1.0, color="0.4", ls=":", lw=1)
+        ax.set_xscale("log")
+        plain_log_ticks(ax)
+        ax.set_xlabel("network diameter / its pattern size (1: the wave spans it)")
+    for ax in (axes[0], axes[2]):
+        ax.axhline(1.0, color="0.4", lw=0.8)  # diffusion alone
     axes[0].legend(fontsize=7)
-    axes[1].set_xlabel("quadrature |sin Δ| of the two dominant modes (1: a quarter period apart)")
-    axes[1].set_xlim(0, 1)
+    axes[0].set_ylabel("tracer D_eff / D (its spreading, last 10 periods)")
+    axes[1].set_ylabel("flow's Taylor dispersivity / D (mean over the network)")
+    axes[2].set_ylabel("tracer D_eff / D (last 10 periods)")
+    axes[2].set_xlabel("quadrature |sin Δ| of the two dominant modes")
+    axes[2].set_xlim(0, 1)
     fig.suptitle(f"Transport: {title}", fontsize=10)
     paths += save_png_and_pdf(fig, transport_path(out), dpi=120)
     plt.close(fig)

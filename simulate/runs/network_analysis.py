@@ -46,6 +46,7 @@ __all__ = [
     "network_wave_size",
     "pattern_reading",
     "PatternReading",
+    "taylor_enhancement",
     "tracer_spreading",
     "tube_frames",
 ]
@@ -264,6 +265,35 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
         return out | {"D_eff_m2_per_s": None}
     slope = np.polyfit(t[fit] - t[fit[0]], sigma2[fit], 1)[0]
     return out | {"D_eff_m2_per_s": float(slope / 2)}
+
+
+def taylor_enhancement(network, cells, D: float, eps_cells, Q_cells) -> float:
+    r"""The flow's Taylor dispersivity over the molecular one, averaged over a run's
+    cells and frames.
+
+    A solute of diffusivity :math:`D` in a tube of radius :math:`a` carrying the
+    mean flow :math:`\bar u=Q/\pi a^2` spreads along it with
+    :math:`D+a^2\bar u^2/48D` (the model's dispersion, :mod:`stability.tracer`);
+    this returns the volume-weighted time mean of
+    :math:`a^2\bar u^2/48D^2=Q^2/(48\pi^2a^2D^2)` over the cells, with
+    :math:`a=a_e(1+\epsilon)`: how much faster than diffusion the flow alone
+    spreads it, wherever it is, without a tracer's start or the network's ends.
+
+    Parameters
+    ----------
+    network, cells
+        The run's :class:`~stability.network.Network` and cells per edge.
+    D
+        The solute's diffusivity [m^2/s].
+    eps_cells, Q_cells
+        The strain and the volume flux [m^3/s] at the cells ``(n_t, cells)``.
+    """
+    edge = np.repeat(np.arange(network.n_edges), np.asarray(cells) - 1)
+    a = np.asarray(network.radii_m)[edge] * (1 + np.asarray(eps_cells))
+    dz = (np.asarray(network.lengths_m) / np.asarray(cells))[edge]
+    volume = a**2 * dz
+    enhancement = np.asarray(Q_cells) ** 2 / (48 * math.pi**2 * a**2 * D**2)
+    return float(np.sum(volume * enhancement) / np.sum(volume))
 
 
 def tube_frames(network, cells, eps_cells, eps_nodes, *, start=None) -> tuple[np.ndarray, bool]:

@@ -20,8 +20,8 @@ def test_network_modes_quick(tmp_path):
     assert [p["size"] for p in data["per_size"]] == [1.5, 2.5]
     assert len(data["networks"]) == 4
     for r in data["networks"]:
-        # the shares of a complete basis: bands, and the three named parts, sum to 1
-        assert sum(r["band_shares"]) == pytest.approx(1.0, abs=1e-9)
+        # the shares of a complete basis: bands and beyond, and the named parts, sum to 1
+        assert sum(r["band_shares"]) + r["beyond_share"] == pytest.approx(1.0, abs=1e-9)
         parts = r["large_scale_share"] + r["short_share"]
         assert parts + r["fastest_band_share"] <= 1 + 1e-9
         assert 0 <= r["quadrature"] <= 1 or math.isnan(r["quadrature"])

@@ -124,3 +124,24 @@ def test_a_thinned_network_reads_its_wave_without_aliasing():
     thinned = np.ceil((len(edge) - net.n_nodes) / (2000 - net.n_nodes))
     coarsest = max(L / n for L, n in zip(net.lengths_m, cells, strict=True))
     assert max(r["k_per_m"]) <= np.pi / (thinned * coarsest) * (1 + 1e-12)
+
+
+def test_the_taylor_enhancement_is_the_volume_mean_of_a2u2_over_48D2():
+    from simulate.runs.network_analysis import taylor_enhancement
+
+    G = nx.MultiGraph()
+    G.add_edge("a", "b", length_m=4e-3, radius_m=1e-4)
+    G.add_edge("b", "c", length_m=6e-3, radius_m=2e-4)
+    net = network_from_graph(G, default_radius_m=1e-4)
+    cells, D = [8, 12], 3e-10
+    n = [7, 11]
+    Q = np.concatenate([np.full(n[0], 2e-13), np.full(n[1], -1e-13)])
+    eps = np.concatenate([np.full(n[0], 0.1), np.full(n[1], -0.05)])
+    frames = np.stack([Q, -Q])  # the sign of the flow does not matter
+    a = np.array([1.1e-4, 1.9e-4])  # each edge's radius, strained
+    u = np.array([2e-13, 1e-13]) / (np.pi * a**2)
+    volume = a**2 * np.array([n[0] * 4e-3 / 8, n[1] * 6e-3 / 12])
+    expected = np.sum(volume * a**2 * u**2 / (48 * D**2)) / volume.sum()
+    got = taylor_enhancement(net, cells, D, np.stack([eps, eps]), frames)
+    assert got == pytest.approx(expected, rel=1e-12)
+    assert taylor_enhancement(net, cells, D, np.stack([eps, eps]), 0 * frames) == 0.0

@@ -363,6 +363,16 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
     with pytest.raises(EnsembleError, match="dask.distributed, which is not installed"):
         run_ensemble("mode", [0], tmp_path, scheduler="tcp://127.0.0.1:8786", progress=False)
+    # the Python API hands its scheduler on (the figure scripts' --scheduler)
+    import simulate as api
+
+    for call in (
+        lambda: api.ensemble("mode", 1, tmp_path / "e", scheduler="tcp://127.0.0.1:8786"),
+        lambda: api.sweep("mode", {"tube.length": [1]}, tmp_path / "s",
+                          scheduler="tcp://127.0.0.1:8786"),  # fmt: skip
+    ):
+        with pytest.raises(EnsembleError, match="dask.distributed, which is not installed"):
+            call()
 
 
 @THROUGH_POOLS
