@@ -15,7 +15,9 @@ What it shows
     (:math:`k_{max}=2\pi/\lambda_{lin}`) at each size; right: the share of the
     large-scale modes (wavelength over 2 λ_lin) and of the band around the
     fastest-growing mode (wavelength 0.75-1.33 λ_lin) per network, against the
-    network's diameter.
+    network's diameter (middle); and, for five networks of side 3 λ_lin stored
+    whole, the same two shares in windows of ten periods from the linear phase
+    to the end (right).
 
     ``network_transport.png`` (transport): the tracer's effective diffusivity
     over the last ten periods over its own D (:meth:`simulate.Result.tracer_spreading`,
@@ -61,12 +63,17 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
-from network_scaling import describe, median_interval, run_sizes  # noqa: E402
+from network_scaling import describe, median_interval, overrides, run_sizes  # noqa: E402
 
 #: Sides of the square (λ_lin) of the full run.
 SIZES = (1.5, 2.0, 3.0, 4.0, 6.0)
 NETWORKS = 20
 PERIODS = 200
+#: The make-up over time: networks of this side, stored whole, read in windows of
+#: ten periods ending at these periods.
+DYNAMICS_SIZE = 3.0
+DYNAMICS_NETWORKS = 5
+DYNAMICS_ENDS = (10, 20, 30, 50, 100, 150, 200)
 #: Bands of k / k_max the share spectrum is drawn in (their left ends; 0 to 3.1).
 K_BANDS = np.round(np.arange(0.0, 3.01, 0.1), 10)
 #: k / k_max below which a mode is large-scale (wavelength over 2 λ_lin), and the
@@ -184,6 +191,60 @@ def collect(sizes, runs: Path, spread: float | None, progress: bool) -> dict:
             "correlations": correlations(rows)}  # fmt: skip
 
 
+def run_dynamics(runs: Path, networks: int, periods: int, spread, workers: int,
+                 scheduler: str | None, progress: bool) -> float:  # fmt: skip
+    """The networks of side :data:`DYNAMICS_SIZE` stored whole; returns the wall time."""
+    import simulate
+
+    start = time.perf_counter()
+    simulate.sweep(
+        "physarum",
+        {"network.seed": list(range(networks))},
+        runs / f"dynamics-size-{DYNAMICS_SIZE:g}",
+        overrides=overrides(DYNAMICS_SIZE, periods, spread),
+        workers=None if scheduler else workers,
+        scheduler=scheduler,
+        store="all",
+        progress=progress,
+    )
+    return time.perf_counter() - start
+
+
+def collect_dynamics(runs: Path, ends) -> dict:
+    """Each stored network's make-up in windows of ten periods ending at ``ends``."""
+    import simulate
+
+    batch = simulate.load_runs(runs / f"dynamics-size-{DYNAMICS_SIZE:g}")
+    lam = batch.scene.lambda_lin_m
+    k_max = 2 * math.pi / lam
+    rows = []
+    for i, e in enumerate(batch.entries):
+        if e["status"] != "ok":
+            continue
+        r = batch[i]
+        period = r.scene.period_s
+        windows = []
+        for end in ends:
+            P = r.mode_projection(periods=min(10, end), end_s=end * period)
+            windows.append(
+                {
+                    "end_periods": end,
+                    "fastest_band_share": P.share_between(
+                        FASTEST_BAND[0] * k_max, FASTEST_BAND[1] * k_max
+                    ),
+                    "large_scale_share": P.share_between(0.0, LARGE_SCALE * k_max),
+                    "dominant_k_over_k_max": float(P.k_per_m[P.dominant] / k_max),
+                }
+            )
+        rows.append({"network_seed": int(e["values"]["network.seed"]), "windows": windows})
+    median = {
+        key: [float(np.median([r["windows"][j][key] for r in rows])) for j in range(len(ends))]
+        for key in ("fastest_band_share", "large_scale_share", "dominant_k_over_k_max")
+    }
+    return {"size": DYNAMICS_SIZE, "ends_periods": list(ends), "networks": rows,
+            "median": median}  # fmt: skip
+
+
 def correlations(rows: list[dict]) -> dict:
     """Spearman's rank correlations of the tracer's enhancement and the flow's Taylor
     enhancement with the network's size, its size over the pattern's and the
@@ -251,7 +312,7 @@ def plot(data: dict, out: Path) -> list[Path]:
     rows, per_size = data["networks"], data["per_size"]
     paths = []
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.4), constrained_layout=True)
     centres = np.asarray(p["k_bands"]) + 0.05
     for j, ps in enumerate(per_size):
         axes[0].plot(
@@ -279,6 +340,25 @@ def plot(data: dict, out: Path) -> list[Path]:
     axes[1].set_xlabel("network diameter (largest shortest path) / λ_lin")
     axes[1].set_ylabel("share of the saturated state")
     axes[1].legend(fontsize=7)
+    dyn = data.get("dynamics")
+    if dyn:
+        ends = dyn["ends_periods"]
+        for key, colour, label in (
+            ("fastest_band_share", "C3", "wavelength 0.75-1.33 λ_lin"),
+            ("large_scale_share", "C0", "wavelength > 2 λ_lin"),
+        ):
+            for r in dyn["networks"]:
+                axes[2].plot(ends, [w[key] for w in r["windows"]], "-", color=colour,
+                             alpha=0.25, lw=0.8)  # fmt: skip
+            axes[2].plot(ends, dyn["median"][key], "o-", color=colour, label=f"{label}: median")
+        axes[2].set_xscale("log")
+        plain_log_ticks(axes[2])
+        axes[2].set_ylim(0, 1)
+        axes[2].set_xlabel("end of the ten-period window (linear periods)")
+        axes[2].set_ylabel("share of the state in the window")
+        axes[2].set_title(f"over time: {len(dyn['networks'])} networks of side "
+                          f"{dyn['size']:g} λ_lin", fontsize=9)  # fmt: skip
+        axes[2].legend(fontsize=7)
     fig.suptitle(f"Which modes win: {title}", fontsize=10)
     paths += save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
     plt.close(fig)
@@ -352,8 +432,13 @@ def main(argv: list[str] | None = None) -> int:
         sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers,
         scheduler=args.scheduler, store="last:10", tracer=True,
     )  # fmt: skip
+    dyn_networks = 1 if args.quick else DYNAMICS_NETWORKS
+    dyn_wall = run_dynamics(runs, dyn_networks, periods, args.radius_spread, args.workers,
+                            args.scheduler, not args.quiet)  # fmt: skip
     runs_wall = time.perf_counter() - start
     collected = collect(sizes, runs, args.radius_spread, not args.quiet)
+    collected["dynamics"] = collect_dynamics(runs, [e for e in DYNAMICS_ENDS if e <= periods])
+    collected["dynamics"]["wall_s"] = dyn_wall
     wall = time.perf_counter() - start
     from simulate import machine
 

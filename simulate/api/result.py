@@ -153,7 +153,7 @@ class Result:
         """
         return self.record.tracer_spreading(since=since)
 
-    def mode_projection(self, periods: float = 10):
+    def mode_projection(self, periods: float = 10, end_s: float | None = None):
         """A network run's last ``periods`` split over the network's spatial modes.
 
         The modes are the Laplacian eigenmodes of the run's grid, the shapes of
@@ -165,6 +165,9 @@ class Result:
         ----------
         periods
             The window: the last linear periods of the run (its finite frames).
+        end_s
+            The window's end [s] instead (its ``periods`` before it), to follow
+            the make-up of a run stored whole from its linear phase on.
 
         Returns
         -------
@@ -185,7 +188,11 @@ class Result:
         if not r.is_network:
             raise ValueError("mode_projection: the run is not a network run")
         ok = np.all(np.isfinite(r.eps), axis=1)
-        window = ok & (r.t >= last_periods_start(sc, r.t[ok], periods))
+        if end_s is not None:
+            ok &= r.t <= end_s * (1 + 1e-12)
+        window = ok & (r.t >= last_periods_start(sc, r.t[ok], periods)) if ok.any() else ok
+        if np.sum(window) < 2:
+            raise ValueError(f"mode_projection: fewer than two frames before end_s = {end_s}")
 
         def growth(k):
             return eigenvalues(sc.parameters, k, sc.model).real.max(axis=0)

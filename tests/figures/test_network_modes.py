@@ -28,6 +28,11 @@ def test_network_modes_quick(tmp_path):
         assert r["tracer_D_eff_over_D"] is not None and r["tracer_D_eff_over_D"] > 0
         assert 0 < r["tracer_spread"] < 1
         assert 0 < r["dominant_growth_over_fastest"] <= 1
+    # the make-up over time: one network stored whole, its windows up to the run's end
+    dyn = data["dynamics"]
+    assert dyn["ends_periods"] == [10] and len(dyn["networks"]) == 1
+    window = dyn["networks"][0]["windows"][0]
+    assert 0 <= window["large_scale_share"] + window["fastest_band_share"] <= 1 + 1e-9
     # both figures, the transport one named after -o
     assert (tmp_path / "modes_transport.png").is_file()
     run_quick("network_modes", out, "--plot-only")

@@ -151,3 +151,11 @@ periods = 2
     # departure from the continuum mode at 64 cells per lambda_lin and the harmonics of
     # an amplitude of 1e-4
     assert P.shares[P.dominant] > 0.9999
+    # an earlier window: the same mode, its amplitude smaller by its growth
+    early = r.mode_projection(periods=0.5, end_s=float(r.t[len(r.t) // 2]))
+    assert early.dominant == P.dominant and early.shares[early.dominant] > 0.9999
+    late_amp = np.sqrt(np.mean(P.amplitudes[:, P.dominant] ** 2))
+    early_amp = np.sqrt(np.mean(early.amplitudes[:, P.dominant] ** 2))
+    assert late_amp > early_amp
+    with pytest.raises(ValueError, match="fewer than two frames"):
+        r.mode_projection(end_s=float(r.t[0]) - 1.0)
