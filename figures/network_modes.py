@@ -62,13 +62,18 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from figure_cli import data_path, figure_parser, require_data, write_data  # noqa: E402
-from network_scaling import describe, median_interval, overrides, run_sizes  # noqa: E402
+from figure_cli import data_path, require_data, write_data  # noqa: E402
+from network_scaling import (  # noqa: E402
+    describe,
+    median_interval,
+    overrides,
+    run_sizes,
+    size_parser,
+    size_settings,
+)
 
 #: Sides of the square (λ_lin) of the full run.
 SIZES = (1.5, 2.0, 3.0, 4.0, 6.0)
-NETWORKS = 20
-PERIODS = 200
 #: The make-up over time: networks of this side, stored whole, read in windows of
 #: ten periods ending at these periods.
 DYNAMICS_SIZE = 3.0
@@ -394,39 +399,13 @@ def plot(data: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the sweeps (unless ``--plot-only``), project, write the JSON, draw."""
-    parser = figure_parser(
-        __doc__,
-        HERE / "network_modes.png",
-        quick="sizes 1.5 and 2.5, 2 networks, 15 periods",
-        runs="run directory (runs/network_modes)",
-        workers=True,
-        scheduler=True,
-    )
-    parser.add_argument("--networks", type=int, default=None, help=f"per size ({NETWORKS})")
-    parser.add_argument("--sizes", default=None, help="comma-separated sides in lambda_lin")
-    parser.add_argument("--periods", type=int, default=None, help=f"per run ({PERIODS})")
-    parser.add_argument(
-        "--radius-spread", type=float, default=None, help="network.radius_spread (the scene's 0.25)"
-    )
+    parser = size_parser(__doc__, HERE / "network_modes.png", "run directory (runs/network_modes)")
     args = parser.parse_args(argv)
     if args.plot_only:
         data = require_data(data_path(args.output))
         print(f"wrote {', '.join(map(str, plot(data, args.output)))}")
         return 0
-    try:
-        sizes = (
-            [float(s) for s in args.sizes.split(",")]
-            if args.sizes
-            else ([1.5, 2.5] if args.quick else list(SIZES))
-        )
-    except ValueError:
-        parser.error(f"--sizes: expected numbers separated by commas, got {args.sizes!r}")
-    networks = args.networks or (2 if args.quick else NETWORKS)
-    periods = args.periods or (15 if args.quick else PERIODS)
-    name = "network_modes_quick" if args.quick else "network_modes"
-    if args.radius_spread is not None:
-        name += f"_spread{args.radius_spread:g}"
-    runs = args.runs or ROOT / "runs" / name
+    sizes, networks, periods, runs = size_settings(args, parser, SIZES, "network_modes")
     start = time.perf_counter()
     walls = run_sizes(
         sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers,

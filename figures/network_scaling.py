@@ -316,13 +316,15 @@ def plot(data: dict, out: Path) -> list[Path]:
     return save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the sweeps (unless ``--plot-only``), write the JSON, draw."""
+def size_parser(doc: str, output: Path, runs: str):
+    """The command line of a sweep over network sizes (this script's and
+    ``network_modes.py``'s): the figure options, ``--workers``/``--scheduler``,
+    ``--networks``, ``--sizes``, ``--periods`` and ``--radius-spread``."""
     parser = figure_parser(
-        __doc__,
-        HERE / "network_scaling.png",
+        doc,
+        output,
         quick="sizes 1.5 and 2.5, 2 networks, 15 periods",
-        runs="run directory (runs/network_scaling)",
+        runs=runs,
         workers=True,
         scheduler=True,
     )
@@ -332,25 +334,41 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--radius-spread", type=float, default=None, help="network.radius_spread (the scene's 0.25)"
     )
-    args = parser.parse_args(argv)
-    if args.plot_only:
-        data = require_data(data_path(args.output))
-        print(f"wrote {', '.join(map(str, plot(data, args.output)))}")
-        return 0
+    return parser
+
+
+def size_settings(args, parser, sizes, name: str) -> tuple[list[float], int, int, Path]:
+    """``(sizes, networks, periods, runs)`` from the parsed ``args``: the full run's
+    ``sizes`` by default, the quick run's with ``--quick``, the run directory
+    ``runs/<name>[_quick][_spread<s>]`` unless ``--runs``."""
     try:
-        sizes = (
+        chosen = (
             [float(s) for s in args.sizes.split(",")]
             if args.sizes
-            else ([1.5, 2.5] if args.quick else list(SIZES))
+            else ([1.5, 2.5] if args.quick else list(sizes))
         )
     except ValueError:
         parser.error(f"--sizes: expected numbers separated by commas, got {args.sizes!r}")
     networks = args.networks or (2 if args.quick else NETWORKS)
     periods = args.periods or (15 if args.quick else PERIODS)
-    name = "network_scaling_quick" if args.quick else "network_scaling"
+    if args.quick:
+        name += "_quick"
     if args.radius_spread is not None:
         name += f"_spread{args.radius_spread:g}"
-    runs = args.runs or ROOT / "runs" / name
+    return chosen, networks, periods, args.runs or ROOT / "runs" / name
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the sweeps (unless ``--plot-only``), write the JSON, draw."""
+    parser = size_parser(
+        __doc__, HERE / "network_scaling.png", "run directory (runs/network_scaling)"
+    )
+    args = parser.parse_args(argv)
+    if args.plot_only:
+        data = require_data(data_path(args.output))
+        print(f"wrote {', '.join(map(str, plot(data, args.output)))}")
+        return 0
+    sizes, networks, periods, runs = size_settings(args, parser, SIZES, "network_scaling")
     start = time.perf_counter()
     walls = run_sizes(
         sizes, networks, periods, runs, not args.quiet, args.radius_spread, args.workers,
