@@ -24,9 +24,11 @@ What it shows
     the run summary's ``tracer_D_eff_over_D``) against the network's diameter
     over its pattern size (left); the flow's Taylor dispersivity over D, its
     mean over the network and the last ten periods
-    (:func:`simulate.runs.network_analysis.taylor_enhancement`; middle); the
-    tracer's D_eff / D against the quadrature of the two dominant modes (right:
-    1 when they are a quarter period apart).
+    (:func:`simulate.runs.network_analysis.taylor_enhancement`; top right); the
+    tracer's D_eff / D against the period-mean flux over the oscillating one
+    (:func:`simulate.runs.network_analysis.network_flows`: flow circulating
+    around cycles; bottom left) and against the quadrature of the two dominant
+    modes (bottom right: 1 when they are a quarter period apart).
 
 Command
     ``python figures/network_modes.py [--networks 20] [--sizes 1.5,2,3,4,6]
@@ -89,7 +91,7 @@ FASTEST_BAND = (0.75, 4 / 3)
 
 def network_row(result, entry, lam: float) -> dict:
     """One run's numbers: its pattern, its modes' shares, its tracer's spreading."""
-    from simulate.runs.network_analysis import taylor_enhancement
+    from simulate.runs.network_analysis import network_flows, taylor_enhancement
 
     s = entry["summary"]
     P = result.mode_projection()
@@ -103,6 +105,7 @@ def network_row(result, entry, lam: float) -> dict:
     taylor = taylor_enhancement(
         sc.network, sc.numerics.cells, sc.tracer.D, rec.eps[flowing], rec.Q[flowing]
     )
+    net, osc = network_flows(sc.network, sc.numerics.cells, rec.Q[flowing])
     return {
         "wave_size_over_lambda_lin": s["wave_size_m"] / lam,
         "diameter_over_lambda_lin": s["largest_distance_m"] / lam,
@@ -124,41 +127,68 @@ def network_row(result, entry, lam: float) -> dict:
         "tracer_D_eff_over_D": s.get("tracer_D_eff_over_D"),
         "tracer_spread": s.get("tracer_spread"),
         "taylor_over_D": taylor,
+        "net_over_osc_flow": net / osc if osc > 0 else None,
         "wall_s": entry.get("wall_s"),
     }
 
 
 def collect(sizes, runs: Path, spread: float | None, progress: bool) -> dict:
-    """Every network's row, and the statistics per size and over all networks."""
+    """Every network's row (its run projected), and :func:`statistics` of them."""
     import simulate
-    from simulate.runs.analysis import wilson_interval
 
     lam = simulate.load_scene("physarum").lambda_lin_m
-    rows, failed, per_size = [], [], []
+    rows, failed = [], []
     for size in sizes:
         directory = runs / f"size-{size:g}"
         if not (directory / "index.json").is_file():
             continue
         batch = simulate.load_runs(directory)
-        here = []
+        done = len(rows)
         for i, e in enumerate(batch.entries):
             seed = int(e["values"]["network.seed"])
             if e["status"] != "ok" or (e.get("summary") or {}).get("wave_size_m") is None:
                 failed.append({"size": size, "network_seed": seed, "message": e.get("message", "")})
                 continue
             row = {"size": size, "network_seed": seed, "noise_seed": e["seed"]}
-            here.append(row | network_row(batch[i], e, lam) | describe(size, seed, spread))
+            rows.append(row | network_row(batch[i], e, lam) | describe(size, seed, spread))
         if progress:
-            print(f"size {size:g}: {len(here)} networks projected", flush=True)
-        rows += here
-        if not here:
-            continue
+            print(f"size {size:g}: {len(rows) - done} networks projected", flush=True)
+    return {"networks": rows, "failed": failed} | statistics(rows)
 
-        def col(key, rows=here):  # a run whose tracer could not be fitted: left out
-            return np.array([r[key] for r in rows if r[key] is not None], float)
 
-        fastest = int(np.sum(col("dominant_growth_rank") == 0))
-        large_dominant = int(np.sum(col("dominant_k_over_k_max") < LARGE_SCALE))
+#: The rows' numbers whose median (and its 95 % interval) each size reports.
+PER_SIZE = (
+    "large_scale_share",
+    "fastest_band_share",
+    "short_share",
+    "dominant_k_over_k_max",
+    "share_mean_k_over_k_max",
+    "dominant_share",
+    "quadrature",
+    "tracer_D_eff_over_D",
+    "taylor_over_D",
+    "tracer_spread",
+    "net_over_osc_flow",
+)
+
+
+def statistics(rows: list[dict]) -> dict:
+    """Per size: the medians of :data:`PER_SIZE` with their 95 % intervals, the mean
+    band shares, how often the dominant mode is the fastest-growing or large-scale
+    (Wilson 95 %); and the :func:`correlations`."""
+    from simulate.runs.analysis import wilson_interval
+
+    per_size = []
+    for size in sorted({r["size"] for r in rows}):
+        here = [r for r in rows if r["size"] == size]
+
+        def col(key, here=here):  # a run whose tracer could not be fitted: left out
+            return np.array([r[key] for r in here if r[key] is not None], float)
+
+        counts = {
+            "dominant_is_fastest": int(np.sum(col("dominant_growth_rank") == 0)),
+            "dominant_is_large_scale": int(np.sum(col("dominant_k_over_k_max") < LARGE_SCALE)),
+        }
         per_size.append(
             {
                 "size": size,
@@ -166,34 +196,15 @@ def collect(sizes, runs: Path, spread: float | None, progress: bool) -> dict:
                 "runs_wall_s": float(sum(r["wall_s"] or 0.0 for r in here)),
                 "diameter_median": float(np.median(col("diameter_over_lambda_lin"))),
                 "band_shares_mean": np.mean([r["band_shares"] for r in here], axis=0).tolist(),
+                **{f"{key}_median": float(np.median(col(key))) for key in PER_SIZE},
+                **{f"{key}_ci95": median_interval(col(key)) for key in PER_SIZE},
                 **{
-                    f"{key}_median": float(np.median(col(key)))
-                    for key in (
-                        "large_scale_share",
-                        "fastest_band_share",
-                        "short_share",
-                        "dominant_k_over_k_max",
-                        "share_mean_k_over_k_max",
-                        "dominant_share",
-                        "quadrature",
-                        "tracer_D_eff_over_D",
-                    )
-                },  # fmt: skip
-                "tracer_D_eff_over_D_ci95": median_interval(col("tracer_D_eff_over_D")),
-                "large_scale_share_ci95": median_interval(col("large_scale_share")),
-                "fastest_band_share_ci95": median_interval(col("fastest_band_share")),
-                "dominant_is_fastest": {
-                    "count": fastest,
-                    "wilson95": list(wilson_interval(fastest, len(here))),
-                },  # fmt: skip
-                "dominant_is_large_scale": {
-                    "count": large_dominant,
-                    "wilson95": list(wilson_interval(large_dominant, len(here))),
-                },  # fmt: skip
+                    key: {"count": n, "wilson95": list(wilson_interval(n, len(here)))}
+                    for key, n in counts.items()
+                },
             }
         )
-    return {"networks": rows, "per_size": per_size, "failed": failed,
-            "correlations": correlations(rows)}  # fmt: skip
+    return {"per_size": per_size, "correlations": correlations(rows)}
 
 
 def run_dynamics(runs: Path, networks: int, periods: int, spread, workers: int,
@@ -266,7 +277,7 @@ def correlations(rows: list[dict]) -> dict:
         return {"rho": float(res.statistic), "p": float(res.pvalue), "n": len(rs)}
 
     keys = ("diameter_over_lambda_lin", "diameter_over_wave_size", "wave_size_over_lambda_lin",
-            "quadrature", "fastest_band_share")  # fmt: skip
+            "quadrature", "fastest_band_share", "net_over_osc_flow")  # fmt: skip
     sizes = sorted({r["size"] for r in rows})
     out = {}
     for y_key in ("tracer_D_eff_over_D", "taylor_over_D"):
@@ -368,29 +379,39 @@ def plot(data: dict, out: Path) -> list[Path]:
     paths += save_png_and_pdf(fig, out.with_suffix(".png"), dpi=120)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
+    fig, grid = plt.subplots(2, 2, figsize=(12, 8.2), constrained_layout=True)
+    axes = grid.ravel()
     sizes = sorted({r["size"] for r in rows})
     for j, s in enumerate(sizes):
-        here = [r for r in rows if r["size"] == s and r["tracer_D_eff_over_D"] is not None]
-        ratio = [r["diameter_over_wave_size"] for r in here]
+        every = [r for r in rows if r["size"] == s]
+        # a tracer spread too far by the window to fit a rate (small networks) is left out
+        here = [r for r in every if r["tracer_D_eff_over_D"] is not None]
         y = [r["tracer_D_eff_over_D"] for r in here]
         style = {"ms": 3.5, "alpha": 0.7, "color": f"C{j}"}
-        axes[0].plot(ratio, y, "o", label=f"side {s:g} λ_lin", **style)
-        axes[1].plot(ratio, [r["taylor_over_D"] for r in here], "o", **style)
-        axes[2].plot([r["quadrature"] for r in here], y, "o", **style)
+        axes[0].plot(
+            [r["diameter_over_wave_size"] for r in here],
+            y,
+            "o",
+            label=f"side {s:g} λ_lin: {len(here)} of {len(every)} fitted",
+            **style,
+        )
+        axes[1].plot([r["diameter_over_wave_size"] for r in every],
+                     [r["taylor_over_D"] for r in every], "o", **style)  # fmt: skip
+        axes[2].plot([r.get("net_over_osc_flow") for r in here], y, "o", **style)
+        axes[3].plot([r["quadrature"] for r in here], y, "o", **style)
     for ax in axes[:2]:
         ax.axvline(1.0, color="0.4", ls=":", lw=1)
         ax.set_xscale("log")
         plain_log_ticks(ax)
         ax.set_xlabel("network diameter / its pattern size (1: the wave spans it)")
-    for ax in (axes[0], axes[2]):
+    for ax in (axes[0], axes[2], axes[3]):
         ax.axhline(1.0, color="0.4", lw=0.8)  # diffusion alone
+        ax.set_ylabel("tracer D_eff / D (its spreading, last 10 periods)")
     axes[0].legend(fontsize=7)
-    axes[0].set_ylabel("tracer D_eff / D (its spreading, last 10 periods)")
     axes[1].set_ylabel("flow's Taylor dispersivity / D (mean over the network)")
-    axes[2].set_ylabel("tracer D_eff / D (last 10 periods)")
-    axes[2].set_xlabel("quadrature |sin Δ| of the two dominant modes")
-    axes[2].set_xlim(0, 1)
+    axes[2].set_xlabel("period-mean flux / oscillating flux (per cell: circulation)")
+    axes[3].set_xlabel("quadrature |sin Δ| of the two dominant modes (1: a quarter period)")
+    axes[3].set_xlim(0, 1)
     fig.suptitle(f"Transport: {title}", fontsize=10)
     paths += save_png_and_pdf(fig, transport_path(out), dpi=120)
     plt.close(fig)

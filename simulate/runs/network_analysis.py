@@ -46,6 +46,7 @@ __all__ = [
     "network_wave_size",
     "pattern_reading",
     "PatternReading",
+    "network_flows",
     "taylor_enhancement",
     "tracer_spreading",
     "tube_frames",
@@ -265,6 +266,20 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
         return out | {"D_eff_m2_per_s": None}
     slope = np.polyfit(t[fit] - t[fit[0]], sigma2[fit], 1)[0]
     return out | {"D_eff_m2_per_s": float(slope / 2)}
+
+
+def network_flows(network, cells, Q_cells) -> tuple[float, float]:
+    r"""``(net, oscillating)`` volume flux [m^3/s] of a network run's frames: the
+    length-weighted means over the cells of :math:`|\langle Q\rangle_t|` (a flow
+    that circulates around a cycle or passes through; its sign is dropped, as an
+    edge's orientation is arbitrary) and of :math:`\sqrt2\,\mathrm{std}_tQ`
+    (the tube's :func:`~simulate.runs.analysis.flow_stats` per cell)."""
+    edge = np.repeat(np.arange(network.n_edges), np.asarray(cells) - 1)
+    dz = (np.asarray(network.lengths_m) / np.asarray(cells))[edge]
+    Q = np.asarray(Q_cells)
+    net = np.abs(Q.mean(axis=0))
+    osc = np.sqrt(2) * Q.std(axis=0)
+    return float(dz @ net / dz.sum()), float(dz @ osc / dz.sum())
 
 
 def taylor_enhancement(network, cells, D: float, eps_cells, Q_cells) -> float:

@@ -18,6 +18,7 @@ from simulate.runs.analysis import (
     wave_size,
 )
 from simulate.runs.network_analysis import (
+    network_flows,
     network_wave_size,
     point_volumes,
     tracer_spreading,
@@ -79,7 +80,12 @@ class RunResult:
         return self.edge is not None
 
     def summary(self) -> dict:
-        """The observables of :mod:`simulate.runs.analysis` over the last ten periods."""
+        """The observables of :mod:`simulate.runs.analysis` over the last ten periods.
+
+        A network's ``net_flow_m3_per_s`` and ``osc_flow_m3_per_s`` are per cell
+        (:func:`~simulate.runs.network_analysis.network_flows`): the mean size of
+        the period-mean flux, which circulates around cycles, and of its
+        oscillation."""
         sc = self.scene
         n_ok = int(np.sum(np.all(np.isfinite(self.eps), axis=1)))
         if n_ok < 2:  # nothing to analyse: the run failed at its start
@@ -95,7 +101,10 @@ class RunResult:
         w = max(2, min(n_ok, int(round(SUMMARY_PERIODS * period / dt)) + 1))
         sl = slice(n_ok - w, n_ok)
         L_end = float(self.L[n_ok - 1])
-        net, osc = flow_stats(self.Q[sl])
+        if self.is_network:  # per cell: the edges' orientations are arbitrary
+            net, osc = network_flows(sc.network, sc.numerics.cells, self.Q[sl])
+        else:
+            net, osc = flow_stats(self.Q[sl])
         network = {}
         frames = self.eps[sl]  # what the Fig 3 classes read (a periodic tube's)
         if self.is_network:

@@ -145,3 +145,20 @@ def test_the_taylor_enhancement_is_the_volume_mean_of_a2u2_over_48D2():
     got = taylor_enhancement(net, cells, D, np.stack([eps, eps]), frames)
     assert got == pytest.approx(expected, rel=1e-12)
     assert taylor_enhancement(net, cells, D, np.stack([eps, eps]), 0 * frames) == 0.0
+
+
+def test_a_networks_flows_are_per_cell_and_signless():
+    from simulate.runs.network_analysis import network_flows
+
+    G = nx.MultiGraph()
+    G.add_edge("a", "b", length_m=4e-3)
+    G.add_edge("b", "c", length_m=6e-3)
+    net = network_from_graph(G, default_radius_m=1e-4)
+    t = np.arange(0.0, 1000.0, 10.0)[:, None]
+    wave = 3e-13 * np.cos(2 * np.pi * t / 100.0)
+    # a mean flow of 1e-13 one way on the first edge, 2e-13 the other way on the second
+    Q = np.concatenate([1e-13 + wave * np.ones(3), -2e-13 + wave * np.ones(5)], axis=1)
+    net_flow, osc = network_flows(net, [4, 6], Q)
+    expected = (3 * 1e-3 * 1e-13 + 5 * 1e-3 * 2e-13) / (8 * 1e-3)  # dz = 1 mm on both
+    assert net_flow == pytest.approx(expected, rel=1e-9)
+    assert osc == pytest.approx(3e-13, rel=1e-9)  # sqrt(2) std of a cosine: its amplitude
