@@ -20,9 +20,10 @@ What it shows
     to the end (right).
 
     ``network_transport.png`` (transport): the tracer's effective diffusivity
-    over the last ten periods over its own D (:meth:`simulate.Result.tracer_spreading`,
-    the run summary's ``tracer_D_eff_over_D``) against the network's diameter
-    over its pattern size (left); the flow's Taylor dispersivity over D, its
+    over the run (until it has spread half way) over its own D
+    (:meth:`simulate.Result.tracer_spreading`, the run summary's
+    ``tracer_D_eff_run_over_D``) against the network's diameter over its
+    pattern size (top left); the flow's Taylor dispersivity over D, its
     mean over the network and the last ten periods
     (:func:`simulate.runs.network_analysis.taylor_enhancement`; top right); the
     tracer's D_eff / D against the period-mean flux over the oscillating one
@@ -125,6 +126,7 @@ def network_row(result, entry, lam: float) -> dict:
         "beyond_share": float(P.shares[~inside].sum()),
         "quadrature": P.quadrature,
         "tracer_D_eff_over_D": s.get("tracer_D_eff_over_D"),
+        "tracer_D_eff_run_over_D": s.get("tracer_D_eff_run_over_D"),
         "tracer_spread": s.get("tracer_spread"),
         "taylor_over_D": taylor,
         "net_over_osc_flow": net / osc if osc > 0 else None,
@@ -166,6 +168,7 @@ PER_SIZE = (
     "dominant_share",
     "quadrature",
     "tracer_D_eff_over_D",
+    "tracer_D_eff_run_over_D",
     "taylor_over_D",
     "tracer_spread",
     "net_over_osc_flow",
@@ -280,7 +283,7 @@ def correlations(rows: list[dict]) -> dict:
             "quadrature", "fastest_band_share", "net_over_osc_flow")  # fmt: skip
     sizes = sorted({r["size"] for r in rows})
     out = {}
-    for y_key in ("tracer_D_eff_over_D", "taylor_over_D"):
+    for y_key in ("tracer_D_eff_run_over_D", "tracer_D_eff_over_D", "taylor_over_D"):
         out[y_key] = {
             "all": {key: one(rows, y_key, key) for key in keys},
             "within_size": {
@@ -384,9 +387,9 @@ def plot(data: dict, out: Path) -> list[Path]:
     sizes = sorted({r["size"] for r in rows})
     for j, s in enumerate(sizes):
         every = [r for r in rows if r["size"] == s]
-        # a tracer spread too far by the window to fit a rate (small networks) is left out
-        here = [r for r in every if r["tracer_D_eff_over_D"] is not None]
-        y = [r["tracer_D_eff_over_D"] for r in here]
+        # a tracer spread half way before a rate could be fitted (small networks): left out
+        here = [r for r in every if r.get("tracer_D_eff_run_over_D") is not None]
+        y = [r["tracer_D_eff_run_over_D"] for r in here]
         style = {"ms": 3.5, "alpha": 0.7, "color": f"C{j}"}
         axes[0].plot(
             [r["diameter_over_wave_size"] for r in here],
@@ -406,7 +409,7 @@ def plot(data: dict, out: Path) -> list[Path]:
         ax.set_xlabel("network diameter / its pattern size (1: the wave spans it)")
     for ax in (axes[0], axes[2], axes[3]):
         ax.axhline(1.0, color="0.4", lw=0.8)  # diffusion alone
-        ax.set_ylabel("tracer D_eff / D (its spreading, last 10 periods)")
+        ax.set_ylabel("tracer D_eff / D (its spreading over the run)")
     axes[0].legend(fontsize=7)
     axes[1].set_ylabel("flow's Taylor dispersivity / D (mean over the network)")
     axes[2].set_xlabel("period-mean flux / oscillating flux (per cell: circulation)")
@@ -471,7 +474,7 @@ def main(argv: list[str] | None = None) -> int:
             f"size {p['size']:4g}: diameter {p['diameter_median']:5.1f}; shares: fastest band "
             f"{p['fastest_band_share_median']:.2f}, large-scale {p['large_scale_share_median']:.3f}"
             f"; dominant k/k_max {p['dominant_k_over_k_max_median']:.2f}; tracer D_eff/D "
-            f"{p['tracer_D_eff_over_D_median']:.2f} {p['tracer_D_eff_over_D_ci95']} "
+            f"{p['tracer_D_eff_run_over_D_median']:.2f} {p['tracer_D_eff_run_over_D_ci95']} "
             f"(n = {p['networks']})"
         )
     print(f"wrote {', '.join(map(str, paths))} and {path}; {wall:.0f} s")

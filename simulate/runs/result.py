@@ -173,16 +173,22 @@ class RunResult:
 
     def _tracer_summary(self, sl: slice, n_ok: int) -> dict:
         """The tracer's effective diffusivity over the summary's window (its frames
-        ``sl``), alone and over the tracer's own D, and how far it has spread by
-        the window's end (0 at its start, 1 evenly over the network)."""
-        spread = self.tracer_spreading(since=float(self.t[sl.start]), stop=n_ok)
-        s2 = spread["sigma2_m2"]
-        D_eff = spread["D_eff_m2_per_s"]
-        return {
-            "tracer_D_eff_m2_per_s": D_eff,
-            "tracer_D_eff_over_D": None if D_eff is None else D_eff / self.scene.tracer.D,
-            "tracer_spread": (s2[-1] - s2[0]) / (spread["sigma2_even_m2"] - s2[0]),
-        }
+        ``sl``) and over the whole run (until it has spread half way), alone and
+        over the tracer's own D, and how far it has spread by the end (0 at its
+        start, 1 evenly over the network).  The window's rate is local in time:
+        a flow circulating around a cycle carries the tracer to and from its start
+        and makes it swing (it can read below D, even below 0); the run's averages
+        that out."""
+        D = self.scene.tracer.D
+        window = self.tracer_spreading(since=float(self.t[sl.start]), stop=n_ok)
+        run = self.tracer_spreading(stop=n_ok)
+        s2 = window["sigma2_m2"]
+        out = {"tracer_spread": (s2[-1] - s2[0]) / (window["sigma2_even_m2"] - s2[0])}
+        for key, fit in (("tracer_D_eff", window), ("tracer_D_eff_run", run)):
+            D_eff = fit["D_eff_m2_per_s"]
+            out[f"{key}_m2_per_s"] = D_eff
+            out[f"{key}_over_D"] = None if D_eff is None else D_eff / D
+        return out
 
     def _network_volume_drift(self, n_ok: int) -> float:
         """The relative change of a network's volume from the first frame to frame

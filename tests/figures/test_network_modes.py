@@ -26,6 +26,7 @@ def test_network_modes_quick(tmp_path):
         assert parts + r["fastest_band_share"] <= 1 + 1e-9
         assert 0 <= r["quadrature"] <= 1 or math.isnan(r["quadrature"])
         assert r["tracer_D_eff_over_D"] is not None and r["tracer_D_eff_over_D"] > 0
+        assert r["tracer_D_eff_run_over_D"] > 0 and r["taylor_over_D"] > 0
         assert 0 < r["tracer_spread"] < 1
         assert 0 < r["dominant_growth_over_fastest"] <= 1
     # the make-up over time: one network stored whole, its windows up to the run's end

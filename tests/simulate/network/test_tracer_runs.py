@@ -80,6 +80,8 @@ def test_the_contractions_flow_spreads_a_tracer_faster_than_diffusion(tmp_path):
     assert summary["tracer_D_eff_m2_per_s"] == pytest.approx(window["D_eff_m2_per_s"], rel=1e-9)
     assert summary["tracer_D_eff_over_D"] == pytest.approx(window["D_eff_m2_per_s"] / 1e-10)
     assert summary["tracer_D_eff_over_D"] > 1.3
+    # and over the whole run: the default fit
+    assert summary["tracer_D_eff_run_m2_per_s"] == pytest.approx(out["D_eff_m2_per_s"], rel=1e-9)
     assert 0.1 < summary["tracer_spread"] < 0.5
     assert np.abs(amount(r) / amount(r)[0] - 1).max() < 1e-12
     saved = simulate.load_result(r.save(tmp_path / "ring.npz"))
