@@ -41,12 +41,16 @@ Command
     are exact; into ``runs/network_modes_spread0``; give ``-o`` another name).
     The transport figure is named after ``-o``: ``network_modes_equal_radii.png``
     draws ``network_transport_equal_radii.png``.  ``--plot-only`` redraws from
-    the JSON; ``--quick`` (sizes 1.5 and 2.5, two
-    networks each, 15 periods) checks the plumbing for the tests.
+    the JSON, ``--tables`` prints the tables of ``docs/network_waves.md`` from
+    it; ``--quick`` (sizes 1.5 and 2.5, two networks each, 15 periods) checks
+    the plumbing for the tests.
 
 Runtime
-    See ``docs/network_waves.md`` and the README's figure table (``wall_s`` in
-    the JSON).
+    The full run: 35.0 min with ``--workers 1`` on one core (33.4 min with
+    ``--radius-spread 0`` on the other, side by side; 2026-12-22): 15.5 min of
+    runs and 19.5 min of projections, most of them the dense eigenproblems of
+    the networks of side 6 (about 45 s each).  ``--quick``: 22 s on two quiet
+    cores.  ``wall_s`` in the JSON; ``docs/network_waves.md``.
 """
 
 from __future__ import annotations
@@ -296,6 +300,51 @@ def correlations(rows: list[dict]) -> dict:
     return out
 
 
+def _median(p: dict, key: str, digits: int = 2) -> str:
+    low, high = p[f"{key}_ci95"]
+    return f"{p[f'{key}_median']:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def modes_table(data: dict, label: str) -> list[str]:
+    """The make-up table of ``docs/network_waves.md`` (section 4): a heading row
+    ``label``, then a row per size (medians over the networks, 95 % intervals)."""
+    rows = [f"| **{label}** | | | | | | | |"]
+    for p in data["per_size"]:
+        here = [r for r in data["networks"] if r["size"] == p["size"]]
+        modes = int(np.median([r["modes"] for r in here]))
+        wavelength = float(np.median([1 / r["dominant_k_over_k_max"] for r in here]))
+        rows.append(
+            f"| {p['size']:g} | {p['diameter_median']:.1f} | {modes} | "
+            f"{_median(p, 'fastest_band_share')} | {_median(p, 'large_scale_share', 3)} | "
+            f"{_median(p, 'short_share')} | {wavelength:.2f} | {_median(p, 'dominant_share', 3)} |"
+        )
+    return rows
+
+
+def dynamics_table(data: dict, label: str) -> list[str]:
+    """The make-up over time (section 4): the medians of the two shares per window."""
+    median = data["dynamics"]["median"]
+    fast = " | ".join(f"{v:.2f}" for v in median["fastest_band_share"])
+    large = " | ".join(f"{v:.3f}" for v in median["large_scale_share"])
+    return [f"| {label}: fastest band | {fast} |", f"| {label}: large-scale | {large} |"]
+
+
+def transport_table(data: dict, label: str) -> list[str]:
+    """The transport table of ``docs/network_waves.md`` (section 5), as
+    :func:`modes_table`."""
+    rows = [f"| **{label}** | | | | | | | |"]
+    for p in data["per_size"]:
+        here = [r for r in data["networks"] if r["size"] == p["size"]]
+        fitted = sum(r["tracer_D_eff_run_over_D"] is not None for r in here)
+        rows.append(
+            f"| {p['size']:g} | {p['diameter_median']:.1f} | {fitted} of {len(here)} | "
+            f"{_median(p, 'tracer_D_eff_run_over_D')} | {_median(p, 'tracer_D_eff_over_D')} | "
+            f"{_median(p, 'taylor_over_D', 3)} | {_median(p, 'net_over_osc_flow', 3)} | "
+            f"{_median(p, 'quadrature')} |"
+        )
+    return rows
+
+
 def transport_path(out: Path) -> Path:
     """The transport figure beside ``out``: ``network_modes*.png`` ->
     ``network_transport*.png``, any other name ``<name>_transport.png``."""
@@ -309,11 +358,16 @@ def transport_path(out: Path) -> Path:
 
 
 def plain_log_ticks(ax) -> None:
-    """Tick labels of a logarithmic axis as plain numbers (2, 3, 5), not 2 x 10^0."""
-    from matplotlib.ticker import FormatStrFormatter
+    """Tick labels of a logarithmic axis as plain numbers (2, 3, 5), not 2 x 10^0;
+    minor ticks labelled at 2, 3 and 5 of each decade only, so that none collide."""
+    from matplotlib.ticker import FormatStrFormatter, FuncFormatter
+
+    def minor(x, _):
+        lead = x / 10 ** math.floor(math.log10(x) + 1e-9)
+        return f"{x:g}" if round(lead, 6) in (2.0, 3.0, 5.0) else ""
 
     ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
-    ax.xaxis.set_minor_formatter(FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_formatter(FuncFormatter(minor))
 
 
 def plot(data: dict, out: Path) -> list[Path]:
@@ -424,10 +478,19 @@ def plot(data: dict, out: Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     """Run the sweeps (unless ``--plot-only``), project, write the JSON, draw."""
     parser = size_parser(__doc__, HERE / "network_modes.png", "run directory (runs/network_modes)")
+    parser.add_argument(
+        "--tables", action="store_true", help="print the docs' tables from the JSON, run nothing"
+    )
     args = parser.parse_args(argv)
     if args.plot_only:
         data = require_data(data_path(args.output))
         print(f"wrote {', '.join(map(str, plot(data, args.output)))}")
+        return 0
+    if args.tables:
+        data = require_data(data_path(args.output), flag="--tables")
+        label = f"radius spread {data['protocol']['radius_spread']:g}"
+        tables = (modes_table, dynamics_table, transport_table)
+        print("\n\n".join("\n".join(table(data, label)) for table in tables))
         return 0
     sizes, networks, periods, runs = size_settings(args, parser, SIZES, "network_modes")
     start = time.perf_counter()

@@ -170,3 +170,16 @@ def test_the_readme_and_scenes_speak_to_users():
     # docs are history too (the numpy engine's numbers stay there), but name no issue
     for name, text in DOCS.items():
         assert not re.findall(r"\bissue \d+|§\d|\bthe brief\b", text, re.I), name
+
+
+def test_the_network_modes_tables():
+    from tests.figures.scripts import load
+
+    script = load("network_modes")
+    text = DOCS["network_waves.md"]
+    for name in ("network_modes", "network_modes_equal_radii"):
+        data = figure(name)
+        label = f"radius spread {data['protocol']['radius_spread']:g}"
+        for table in (script.modes_table, script.dynamics_table, script.transport_table):
+            for row in table(data, label):
+                assert row in text, row
