@@ -368,8 +368,9 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, monkeypatch):
 
     for call in (
         lambda: api.ensemble("mode", 1, tmp_path / "e", scheduler="tcp://127.0.0.1:8786"),
-        lambda: api.sweep("mode", {"tube.length": [1]}, tmp_path / "s",
-                          scheduler="tcp://127.0.0.1:8786"),  # fmt: skip
+        lambda: api.sweep(
+            "mode", {"tube.length": [1]}, tmp_path / "s", scheduler="tcp://127.0.0.1:8786"
+        ),  # fmt: skip
     ):
         with pytest.raises(EnsembleError, match="dask.distributed, which is not installed"):
             call()
