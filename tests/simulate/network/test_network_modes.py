@@ -95,6 +95,10 @@ def test_shares_sum_to_one_and_find_the_modes_a_state_is_made_of():
         assert P.growth_per_s == pytest.approx(np.sqrt(k[1:]))
         assert P.growth_rank == len(k) - 1 - 3  # growth sqrt(k): the faster ones are above it
         assert P.share_between(k[3], k[4]) == pytest.approx(P.shares[2])
+        numbers = P.to_dict()  # what a figure's JSON keeps
+        assert numbers["dominant_k_per_m"] == pytest.approx(k[3])
+        assert numbers["quadrature"] == pytest.approx(quadrature, abs=1e-9)
+        assert P.wavelengths_m[2] == pytest.approx(2 * math.pi / k[3])
 
 
 def test_a_mean_strain_is_no_mode():
