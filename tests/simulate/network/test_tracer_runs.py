@@ -73,7 +73,7 @@ def test_the_contractions_flow_spreads_a_tracer_faster_than_diffusion(tmp_path):
     assert out["D_eff_m2_per_s"] > 1.5e-10
     # the summary's: the fit over its window, the last ten periods.  Still faster than
     # diffusion (1.7 D measured), though slower than over the whole run: the tracer has
-    # spread over a quarter of the ring's even spread by then, and sigma^2 bends
+    # spread a fifth of the way to the ring's even spread by then, and sigma^2 bends
     # towards it (a small network's late rate reads low; tracer_spread says how far)
     summary = r.summary
     window = r.tracer_spreading(since=r.t[-1] - 10 * r.scene.period_s * (1 + 1e-9))
