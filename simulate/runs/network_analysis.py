@@ -34,7 +34,6 @@ bins is not read, so that it cannot alias onto a long one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -44,9 +43,8 @@ __all__ = [
     "graph_distances",
     "distance_spectrum",
     "network_wave_size",
-    "pattern_reading",
-    "PatternReading",
     "network_flows",
+    "spreading_rate",
     "taylor_enhancement",
     "tracer_spreading",
     "tube_frames",
@@ -152,53 +150,6 @@ def distance_spectrum(
     return np.cos(np.outer(k, at)) @ total
 
 
-@dataclass(frozen=True)
-class PatternReading:
-    """What :func:`network_wave_size` reads a network's frames with, computed once
-    per network: the points kept (thinned), their lengths, distances and the
-    wavenumbers :math:`k_m` (see the module docstring)."""
-
-    keep: np.ndarray
-    weights: np.ndarray
-    D: np.ndarray
-    m: np.ndarray
-    k: np.ndarray
-    largest_distance_m: float
-
-    def wave_size(self, eps: np.ndarray) -> dict:
-        """``wave_size_m`` (None for a uniform state), ``largest_distance_m`` and the
-        spectrum ``k_per_m``, ``power`` of frames ``eps`` ``(n_t, points)`` (cells in
-        edge order, then nodes)."""
-        power = distance_spectrum(eps[:, self.keep], self.weights, self.D, self.k)
-        d_max = self.largest_distance_m
-        out = {"largest_distance_m": d_max, "k_per_m": self.k.tolist(), "power": power.tolist()}
-        if not np.any(power > 0):  # a uniform state
-            return out | {"wave_size_m": None}
-        return out | {"wave_size_m": 2 * d_max / int(self.m[np.argmax(power)])}
-
-
-def pattern_reading(network, cells) -> PatternReading:
-    """The :class:`PatternReading` of a network of ``cells`` per edge."""
-    edge, z, ell = point_positions(network, cells)
-    n_cells = len(edge) - network.n_nodes
-    keep = np.arange(len(edge))
-    ell = ell.copy()
-    step = 1
-    if len(keep) > MAX_POINTS:  # thin the cells evenly, keep every node
-        step = math.ceil(n_cells / (MAX_POINTS - network.n_nodes))
-        keep = np.r_[np.arange(0, n_cells, step), np.arange(n_cells, len(edge))]
-        ell[:n_cells] *= step  # each kept cell stands for ``step``
-    D = graph_distances(network, edge[keep], z[keep])
-    d_max = float(D.max())
-    # the shortest wave read is two points apart on the coarsest edge and two distance
-    # bins long: a shorter one would alias onto a long k (a mesh of 11 lambda_lin,
-    # thinned, read a wave of 1.1 lambda_lin as 0.042)
-    spacing = step * float(np.max(np.asarray(network.lengths_m) / np.asarray(cells)))
-    resolution = max(spacing, 2 * d_max / BINS)
-    m = np.arange(1, max(2, int(d_max / resolution) + 1))
-    return PatternReading(keep, ell[keep], D, m, math.pi * m / d_max, d_max)
-
-
 def network_wave_size(network, cells, eps_cells, eps_nodes, t=None) -> dict:
     """The size of the pattern of network frames (the window's) on the graph.
 
@@ -217,8 +168,30 @@ def network_wave_size(network, cells, eps_cells, eps_nodes, t=None) -> dict:
         ``wave_size_m`` (None for a uniform state), ``largest_distance_m``, and
         the spectrum ``k_per_m``, ``power``.
     """
+    edge, z, ell = point_positions(network, cells)
     eps = np.concatenate([eps_cells, eps_nodes], axis=1)
-    return pattern_reading(network, cells).wave_size(eps)
+    n_cells = eps_cells.shape[1]
+    keep = np.arange(len(edge))
+    ell = ell.copy()
+    step = 1
+    if len(keep) > MAX_POINTS:  # thin the cells evenly, keep every node
+        step = math.ceil(n_cells / (MAX_POINTS - network.n_nodes))
+        keep = np.r_[np.arange(0, n_cells, step), np.arange(n_cells, len(edge))]
+        ell[:n_cells] *= step  # each kept cell stands for ``step``
+    D = graph_distances(network, edge[keep], z[keep])
+    d_max = float(D.max())
+    # the shortest wave read is two points apart on the coarsest edge and two distance
+    # bins long: a shorter one would alias onto a long k (a mesh of 11 lambda_lin,
+    # thinned, read a wave of 1.1 lambda_lin as 0.042)
+    spacing = step * float(np.max(np.asarray(network.lengths_m) / np.asarray(cells)))
+    resolution = max(spacing, 2 * d_max / BINS)
+    m = np.arange(1, max(2, int(d_max / resolution) + 1))
+    k = math.pi * m / d_max
+    power = distance_spectrum(eps[:, keep], ell[keep], D, k)
+    out = {"largest_distance_m": d_max, "k_per_m": k.tolist(), "power": power.tolist()}
+    if not np.any(power > 0):  # a uniform state
+        return out | {"wave_size_m": None}
+    return out | {"wave_size_m": 2 * d_max / int(m[np.argmax(power)])}
 
 
 def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_nodes,
@@ -256,16 +229,22 @@ def tracer_spreading(network, cells, a: float, start_node, tracer_cells, tracer_
     m = w * A * theta
     sigma2 = (m @ d**2) / m.sum(axis=1)
     even = float(w @ d**2 / w.sum())
-    grown = (sigma2 - sigma2[0]) / (even - sigma2[0])
-    early = grown < 0.5
-    half = np.flatnonzero(~early)
-    out = {"sigma2_m2": sigma2.tolist(), "sigma2_even_m2": even,
-           "t_half_s": float(t[half[0]]) if half.size else None}  # fmt: skip
+    half = np.flatnonzero((sigma2 - sigma2[0]) / (even - sigma2[0]) >= 0.5)
+    return {"sigma2_m2": sigma2.tolist(), "sigma2_even_m2": even,
+            "t_half_s": float(t[half[0]]) if half.size else None,
+            "D_eff_m2_per_s": spreading_rate(t, sigma2, even, since=since)}  # fmt: skip
+
+
+def spreading_rate(t, sigma2, even: float, *, since: float | None = None) -> float | None:
+    r"""Half the least-squares slope of :math:`\sigma^2(t)` [m^2/s] through the frames
+    at and after ``since`` (default the first) that have grown by less than half of
+    ``even`` :math:`-\sigma^2(0)` (:func:`tracer_spreading`); None for fewer than three."""
+    t, sigma2 = np.asarray(t), np.asarray(sigma2)
+    early = (sigma2 - sigma2[0]) / (even - sigma2[0]) < 0.5
     fit = np.flatnonzero(early & (t >= (t[0] if since is None else since)))
     if fit.size < 3:
-        return out | {"D_eff_m2_per_s": None}
-    slope = np.polyfit(t[fit] - t[fit[0]], sigma2[fit], 1)[0]
-    return out | {"D_eff_m2_per_s": float(slope / 2)}
+        return None
+    return float(np.polyfit(t[fit] - t[fit[0]], sigma2[fit], 1)[0] / 2)
 
 
 def network_flows(network, cells, Q_cells) -> tuple[float, float]:

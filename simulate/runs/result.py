@@ -21,6 +21,7 @@ from simulate.runs.network_analysis import (
     network_flows,
     network_wave_size,
     point_volumes,
+    spreading_rate,
     tracer_spreading,
     tube_frames,
 )
@@ -180,12 +181,11 @@ class RunResult:
         and makes it swing (it can read below D, even below 0); the run's averages
         that out."""
         D = self.scene.tracer.D
-        window = self.tracer_spreading(since=float(self.t[sl.start]), stop=n_ok)
         run = self.tracer_spreading(stop=n_ok)
-        s2 = window["sigma2_m2"]
-        out = {"tracer_spread": (s2[-1] - s2[0]) / (window["sigma2_even_m2"] - s2[0])}
-        for key, fit in (("tracer_D_eff", window), ("tracer_D_eff_run", run)):
-            D_eff = fit["D_eff_m2_per_s"]
+        s2, even = run["sigma2_m2"], run["sigma2_even_m2"]
+        window = spreading_rate(self.t[:n_ok], s2, even, since=float(self.t[sl.start]))
+        out = {"tracer_spread": (s2[-1] - s2[0]) / (even - s2[0])}
+        for key, D_eff in (("tracer_D_eff", window), ("tracer_D_eff_run", run["D_eff_m2_per_s"])):
             out[f"{key}_m2_per_s"] = D_eff
             out[f"{key}_over_D"] = None if D_eff is None else D_eff / D
         return out
